@@ -1,0 +1,150 @@
+//! The typed errors of the core. Every fallible public function returns [`Error`].
+
+use core::fmt;
+
+/// Which argument of a call an [`Error`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Input {
+    /// The task Jacobian of a level.
+    Jacobian,
+    /// The activation vector (or scalar activation) of a level.
+    Activation,
+    /// The reference rate of a level.
+    Reference,
+    /// The weights of the least-priority level.
+    Weights,
+    /// A scalar argument of a function (error value, time, ...).
+    Value,
+}
+
+impl Input {
+    fn name(self) -> &'static str {
+        match self {
+            Input::Jacobian => "jacobian",
+            Input::Activation => "activation",
+            Input::Reference => "reference",
+            Input::Weights => "weights",
+            Input::Value => "value",
+        }
+    }
+}
+
+/// Everything that can go wrong in the core, each naming what is wrong.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// An input holds NaN or an infinity.
+    NonFinite {
+        /// The level (0-based, in the order the levels were given), if the input belongs to one.
+        level: Option<usize>,
+        /// The argument.
+        input: Input,
+        /// Row of the offending entry.
+        row: usize,
+        /// Column of the offending entry (0 for vectors).
+        col: usize,
+    },
+    /// An activation is outside `[0, 1]`.
+    ActivationOutOfRange {
+        /// The level (0-based).
+        level: usize,
+        /// The row of the activation.
+        row: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// A parameter is out of its domain.
+    InvalidParameter {
+        /// The parameter's name.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// Intermediate values of a level overflowed the scalar's range (inputs too large).
+    Overflow {
+        /// The level (0-based).
+        level: usize,
+    },
+    /// A bounded eigen-decomposition did not converge (only on pathological input).
+    NotConverged {
+        /// The level (0-based).
+        level: usize,
+    },
+    /// A level was given after the least-priority level, which must come last.
+    LevelAfterLeastPriority {
+        /// The level (0-based).
+        level: usize,
+    },
+    /// More levels than the solver's report capacity `L`.
+    TooManyLevels {
+        /// The solver's capacity.
+        capacity: usize,
+    },
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Error::NonFinite {
+                level,
+                input,
+                row,
+                col,
+            } => {
+                if let Some(l) = level {
+                    write!(f, "level {l}: ")?;
+                }
+                write!(f, "{}[{row}, {col}] is NaN or infinite", input.name())
+            }
+            Error::ActivationOutOfRange { level, row, value } => write!(
+                f,
+                "level {level}: activation[{row}] = {value} is outside [0, 1]"
+            ),
+            Error::InvalidParameter {
+                name,
+                value,
+                expected,
+            } => write!(f, "parameter `{name}` = {value}: expected {expected}"),
+            Error::Overflow { level } => write!(
+                f,
+                "level {level}: intermediate values overflow; scale the level's Jacobian and reference"
+            ),
+            Error::NotConverged { level } => write!(
+                f,
+                "level {level}: the bounded eigen-decomposition did not converge"
+            ),
+            Error::LevelAfterLeastPriority { level } => write!(
+                f,
+                "level {level}: given after the least-priority level, which must be the last"
+            ),
+            Error::TooManyLevels { capacity } => write!(
+                f,
+                "more levels than the solver's capacity of {capacity}; raise its `L` parameter"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for Error {}
+
+/// Shorthand for results of the core.
+pub type Result<T> = core::result::Result<T, Error>;
+
+/// Checks that `x` is finite and returns it, or the error of an invalid parameter.
+pub(crate) fn finite_param<T: crate::Real>(
+    name: &'static str,
+    x: T,
+    expected: &'static str,
+) -> Result<T> {
+    if x.finite() {
+        Ok(x)
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value: x.to_f64(),
+            expected,
+        })
+    }
+}

@@ -1,0 +1,423 @@
+//! The priority recursion: a strict hierarchy of levels solved one after the other, each in
+//! the freedom the levels above leave (eqs. 13-24; iCAT, REFERENCE §1.2).
+//!
+//! A [`Solver`] is a preallocated workspace (Pinocchio's Data) over immutable [`Params`]
+//! (its Model): [`reset`](Solver::reset) it, give it the levels from the highest priority
+//! down, end with [`least_priority`](Solver::least_priority), and [`finish`](Solver::finish)
+//! returns `y`. Nothing allocates; a level's row count `M` is a type parameter, so a wrong
+//! shape does not compile.
+//!
+//! ```
+//! use nalgebra::{SMatrix, SVector};
+//! use tpik_core::{Params, Solver};
+//!
+//! let mut solver = Solver::<f64, 3>::new(Params::icat(1e-3, 1e-4, 1.0)?);
+//! let j = SMatrix::<f64, 1, 3>::new(1.0, 1.0, 0.0);
+//! solver.reset();
+//! solver.level(&j, &SVector::<f64, 1>::new(1.0), &SVector::<f64, 1>::new(0.5))?;
+//! solver.least_priority(&SVector::<f64, 3>::repeat(1.0))?;
+//! let y = solver.finish()?;
+//! assert!((j * y)[0] - 0.5 < 1e-9);
+//! # Ok::<(), tpik_core::Error>(())
+//! ```
+
+mod icat;
+mod paper;
+mod report;
+mod saturation;
+mod state;
+
+use nalgebra::{SMatrix, SVector};
+
+pub use report::{LevelKind, LevelReport};
+
+use crate::error::{Error, Input, Result, finite_param};
+use crate::linalg::spectral::{Factor, FactorInfo, Fail};
+use crate::regularization::Regularization;
+use crate::scalar::Real;
+use saturation::Saturation;
+use state::{Rows, State};
+
+/// Which form of the recursion a [`Solver`] runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Algorithm {
+    /// iCAT (Simetti & Casalino 2016): every level multidimensional with a diagonal
+    /// activation matrix, the `W` matrix and the control-direction regularization η.
+    Icat,
+    /// The paper's form: scalar inequality rows one after the other (eqs. 13-20, each row
+    /// with the regularized pseudo-inverse of eq. 17), equality levels by eq. (22).
+    Paper,
+}
+
+/// The immutable parameters of a [`Solver`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params<T> {
+    algorithm: Algorithm,
+    reg: Regularization<T>,
+    eta: T,
+}
+
+impl<T: Real> Params<T> {
+    /// iCAT with the bell's height `lambda >= 0`, its support `threshold > 0` (compared with
+    /// eigenvalues of the normal matrices) and the control-direction weight `eta >= 0`.
+    /// The authors use λ = 1e-3..1e-4, threshold = 1e-4..1e-2, η = 1 (C++) or 10 (MATLAB).
+    pub fn icat(lambda: T, threshold: T, eta: T) -> Result<Self> {
+        let reg = Regularization::new(lambda, threshold)?;
+        let eta = finite_param("eta", eta, "a finite, non-negative weight")?;
+        if eta < T::zero() {
+            return Err(Error::InvalidParameter {
+                name: "eta",
+                value: eta.to_f64(),
+                expected: "a non-negative weight",
+            });
+        }
+        Ok(Self {
+            algorithm: Algorithm::Icat,
+            reg,
+            eta,
+        })
+    }
+
+    /// The paper's form with the bell `p̄` of height `lambda > 0` on `[0, threshold]`.
+    pub fn paper(lambda: T, threshold: T) -> Result<Self> {
+        let reg = Regularization::new(lambda, threshold)?;
+        if !(reg.lambda() > T::zero()) {
+            return Err(Error::InvalidParameter {
+                name: "lambda",
+                value: lambda.to_f64(),
+                expected: "a positive bell height (eq. 15 needs p̄ > 0 near singularities)",
+            });
+        }
+        Ok(Self {
+            algorithm: Algorithm::Paper,
+            reg,
+            eta: T::zero(),
+        })
+    }
+
+    /// The form of the recursion.
+    pub fn algorithm(&self) -> Algorithm {
+        self.algorithm
+    }
+
+    /// The pseudo-inverses' regularization.
+    pub fn regularization(&self) -> Regularization<T> {
+        self.reg
+    }
+
+    /// iCAT's control-direction weight η (0 for the paper's form).
+    pub fn eta(&self) -> T {
+        self.eta
+    }
+}
+
+/// What one level's update produced.
+pub(crate) struct Step<T> {
+    pub(crate) info: FactorInfo<T>,
+    pub(crate) saturation: T,
+}
+
+/// Scratch for the `N×N` matrices of a level.
+pub(crate) struct Scratch<T, const N: usize> {
+    pub(crate) mat: SMatrix<T, N, N>,
+    pub(crate) factor: Factor<T, N>,
+}
+
+/// The task-priority solver for `N` degrees of freedom, recording up to `L` level reports.
+pub struct Solver<T: Real, const N: usize, const L: usize = 16> {
+    params: Params<T>,
+    state: State<T, N>,
+    scratch: Scratch<T, N>,
+    saturation: Option<Saturation<T, N>>,
+    reports: [LevelReport<T>; L],
+    levels: usize,
+    closed: bool,
+    error: Option<Error>,
+}
+
+impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
+    /// A solver ready for its first [`reset`](Self::reset).
+    pub fn new(params: Params<T>) -> Self {
+        Self {
+            params,
+            state: State::new(),
+            scratch: Scratch {
+                mat: SMatrix::zeros(),
+                factor: Factor::new(),
+            },
+            saturation: None,
+            reports: [LevelReport::empty(0, LevelKind::Inequality, 0); L],
+            levels: 0,
+            closed: false,
+            error: None,
+        }
+    }
+
+    /// The solver's parameters.
+    pub fn params(&self) -> &Params<T> {
+        &self.params
+    }
+
+    /// Bounds every component of `y`: `lower <= 0 <= upper` (infinite bounds allowed), with
+    /// the budget floor of the authors' saturation (see [`Saturation`]; they use 0.1).
+    pub fn set_bounds(
+        &mut self,
+        lower: &SVector<T, N>,
+        upper: &SVector<T, N>,
+        floor: T,
+    ) -> Result<()> {
+        self.saturation = Some(Saturation::new(lower, upper, floor)?);
+        Ok(())
+    }
+
+    /// Removes the bounds on `y`.
+    pub fn clear_bounds(&mut self) {
+        self.saturation = None;
+    }
+
+    /// Starts a new solve: `ρ = 0`, `Q = I`, the saturation budget restored.
+    pub fn reset(&mut self) {
+        self.state.reset();
+        if let Some(s) = self.saturation.as_mut() {
+            s.reset();
+        }
+        self.levels = 0;
+        self.closed = false;
+        self.error = None;
+    }
+
+    /// `y` as the levels given so far make it (zero after an error).
+    pub fn y(&self) -> &SVector<T, N> {
+        &self.state.rho
+    }
+
+    /// The reports of the levels solved since the last [`reset`](Self::reset).
+    pub fn reports(&self) -> &[LevelReport<T>] {
+        &self.reports[..self.levels.min(L)]
+    }
+
+    /// Ends the solve: `y`, scaled uniformly into the bounds if any are set.
+    pub fn finish(&mut self) -> Result<SVector<T, N>> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        let mut y = self.state.rho;
+        if let Some(s) = self.saturation.as_ref() {
+            s.clamp(&mut y);
+        }
+        Ok(y)
+    }
+
+    /// A level of `M` rows with its own activation per row, `a ∈ [0, 1]ᴹ`: an inequality
+    /// level (or any level; an equality is one with activations 1).
+    ///
+    /// iCAT solves it as one multidimensional level with `A = diag(a)`; the paper's form
+    /// solves its rows one after the other, each a scalar inequality row of eq. (13)-(20).
+    pub fn level<const M: usize>(
+        &mut self,
+        jacobian: &SMatrix<T, M, N>,
+        activation: &SVector<T, M>,
+        reference: &SVector<T, M>,
+    ) -> Result<LevelReport<T>> {
+        self.run(LevelKind::Inequality, M, |s, index| {
+            check_matrix(index, jacobian)?;
+            check_activations(index, activation)?;
+            check_vector(index, Input::Reference, reference)?;
+            let rows = Rows::gather(jacobian, activation, reference);
+            let step = match s.params.algorithm {
+                Algorithm::Icat => s.icat(&rows, true),
+                Algorithm::Paper => s.paper_rows(&rows),
+            };
+            s.finish_level(index, &rows, step)
+        })
+    }
+
+    /// A level of `M` rows sharing one activation `alpha ∈ [0, 1]`: 1, or the ramp of an
+    /// action transition. The paper's form solves it by eq. (22) (with eq. 16's `1 - α`
+    /// regularization when `alpha < 1`); iCAT as a level with `A = alpha·I`.
+    pub fn equality<const M: usize>(
+        &mut self,
+        jacobian: &SMatrix<T, M, N>,
+        reference: &SVector<T, M>,
+        alpha: T,
+    ) -> Result<LevelReport<T>> {
+        self.run(LevelKind::Equality, M, |s, index| {
+            check_matrix(index, jacobian)?;
+            check_activation(index, 0, alpha)?;
+            check_vector(index, Input::Reference, reference)?;
+            let a = SVector::<T, M>::repeat(alpha);
+            let rows = Rows::gather(jacobian, &a, reference);
+            let step = match s.params.algorithm {
+                Algorithm::Icat => s.icat(&rows, true),
+                Algorithm::Paper => s.paper_equality(&rows, alpha, true),
+            };
+            s.finish_level(index, &rows, step)
+        })
+    }
+
+    /// The least-priority level, `min ‖diag(w) y‖²` in the freedom left (eq. 24 with
+    /// `w = [0; 1]` minimizes the vehicle velocity alone; `w = 1` is iCAT's `J = I` level).
+    /// It must be the last level of the solve.
+    pub fn least_priority(&mut self, weights: &SVector<T, N>) -> Result<LevelReport<T>> {
+        let r = self.run(LevelKind::LeastPriority, N, |s, index| {
+            check_vector(index, Input::Weights, weights)?;
+            let rows = Rows::<T, N, N>::weights(weights);
+            let step = match s.params.algorithm {
+                Algorithm::Icat => s.icat(&rows, false),
+                Algorithm::Paper => s.paper_equality(&rows, T::one(), false),
+            };
+            s.finish_level(index, &rows, step)
+        });
+        self.closed = true;
+        r
+    }
+
+    /// Runs one level: numbering, error state, report storage.
+    fn run(
+        &mut self,
+        kind: LevelKind,
+        rows: usize,
+        f: impl FnOnce(&mut Self, usize) -> Result<LevelReport<T>>,
+    ) -> Result<LevelReport<T>> {
+        if let Some(e) = self.error {
+            return Err(e);
+        }
+        let index = self.levels;
+        let result = if self.closed {
+            Err(Error::LevelAfterLeastPriority { level: index })
+        } else if index >= L {
+            Err(Error::TooManyLevels { capacity: L })
+        } else {
+            f(self, index)
+        };
+        match result {
+            Ok(mut report) => {
+                report.kind = kind;
+                report.rows = rows;
+                self.reports[index] = report;
+                self.levels += 1;
+                Ok(report)
+            }
+            Err(e) => {
+                self.error = Some(e);
+                self.state.rho.fill(T::zero());
+                Err(e)
+            }
+        }
+    }
+
+    /// Checks the new `ρ` and fills the level's report.
+    fn finish_level<const M: usize>(
+        &mut self,
+        index: usize,
+        rows: &Rows<T, M, N>,
+        step: core::result::Result<Step<T>, Fail>,
+    ) -> Result<LevelReport<T>> {
+        let step = step.map_err(|f| match f {
+            Fail::Overflow => Error::Overflow { level: index },
+            Fail::NotConverged => Error::NotConverged { level: index },
+        })?;
+        if !self.state.rho.iter().all(|v| v.finite()) {
+            return Err(Error::Overflow { level: index });
+        }
+        let mut report = LevelReport::empty(index, LevelKind::Inequality, M);
+        let jy = crate::linalg::dense::rows_times(&rows.j, &self.state.rho, rows.m);
+        let (mut req, mut ach, mut res) = (T::zero(), T::zero(), T::zero());
+        for i in 0..rows.m {
+            let a = rows.a[i];
+            if a > report.max_activation {
+                report.max_activation = a;
+            }
+            req += (a * rows.x[i]) * (a * rows.x[i]);
+            ach += (a * jy[i]) * (a * jy[i]);
+            res += (a * (rows.x[i] - jy[i])) * (a * (rows.x[i] - jy[i]));
+        }
+        report.active_rows = rows.m;
+        report.requested = req.sqrt();
+        report.achieved = ach.sqrt();
+        report.residual = res.sqrt();
+        report.rank = step.info.rank;
+        report.regularized = step.info.regularized;
+        report.max_penalty = step.info.max_penalty;
+        report.eigen_fallback = step.info.eigen;
+        report.saturation = step.saturation;
+        Ok(report)
+    }
+
+    /// Adds a level's increment to `ρ` through the saturation; returns the factor applied.
+    fn add(
+        state: &mut State<T, N>,
+        saturation: &mut Option<Saturation<T, N>>,
+        mut dy: SVector<T, N>,
+    ) -> T {
+        let factor = match saturation.as_mut() {
+            Some(s) => s.limit(&mut dy),
+            None => T::one(),
+        };
+        state.rho += dy;
+        factor
+    }
+}
+
+fn check_matrix<T: Real, const M: usize, const N: usize>(
+    level: usize,
+    j: &SMatrix<T, M, N>,
+) -> Result<()> {
+    for c in 0..N {
+        for r in 0..M {
+            if !j[(r, c)].finite() {
+                return Err(Error::NonFinite {
+                    level: Some(level),
+                    input: Input::Jacobian,
+                    row: r,
+                    col: c,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_vector<T: Real, const M: usize>(
+    level: usize,
+    input: Input,
+    v: &SVector<T, M>,
+) -> Result<()> {
+    for r in 0..M {
+        if !v[r].finite() {
+            return Err(Error::NonFinite {
+                level: Some(level),
+                input,
+                row: r,
+                col: 0,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_activation<T: Real>(level: usize, row: usize, a: T) -> Result<()> {
+    if !a.finite() {
+        return Err(Error::NonFinite {
+            level: Some(level),
+            input: Input::Activation,
+            row,
+            col: 0,
+        });
+    }
+    if !(a >= T::zero() && a <= T::one()) {
+        return Err(Error::ActivationOutOfRange {
+            level,
+            row,
+            value: a.to_f64(),
+        });
+    }
+    Ok(())
+}
+
+fn check_activations<T: Real, const M: usize>(level: usize, a: &SVector<T, M>) -> Result<()> {
+    for r in 0..M {
+        check_activation(level, r, a[r])?;
+    }
+    Ok(())
+}

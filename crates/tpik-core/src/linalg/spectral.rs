@@ -1,0 +1,401 @@
+//! Spectral functions of small symmetric PSD matrices: the regularized pseudo-inverses of
+//! iCAT and of the paper, applied without an eigen-decomposition whenever a Cholesky proves
+//! that no regularization applies (REFERENCE §1.2, "Evaluating it fast").
+//!
+//! For a PSD `S` with pivoted Cholesky `PᵀSP = LLᵀ` of numerical rank `r`:
+//! - if every non-zero eigenvalue is above the bell's support (a Cholesky of `S - t·I`, or of
+//!   `G - t·I` with `G = LᵀL` when `r < k`, succeeds), `f(S)` is a plain or shifted inverse;
+//! - otherwise `f` is applied to the eigenvalues of a bounded Jacobi decomposition.
+//!
+//! Directions in the exact null space (pivots at rounding level) are dropped, which is what
+//! `f` does to them (`g(0) = 0` in iCAT) or is annihilated by the `Xᵀ` every caller applies
+//! first (the paper's form).
+
+use nalgebra::SMatrix;
+
+use super::{cholesky, jacobi};
+use crate::regularization::{DROP, Regularization};
+use crate::scalar::Real;
+
+/// The spectral function a [`Factor`] applies.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Spectral<T> {
+    /// iCAT's `g(s) = s/(s² + p(s))`, zero for `s <= 1e-8`.
+    Icat(Regularization<T>),
+    /// The paper's eq. (17): `α/(α²s + (1-α) + p̄(α²s))`.
+    Paper(Regularization<T>, T),
+}
+
+impl<T: Real> Spectral<T> {
+    #[inline]
+    fn eval(&self, s: T) -> T {
+        match *self {
+            Spectral::Icat(reg) => reg.icat(s),
+            Spectral::Paper(reg, alpha) => reg.paper(s, alpha),
+        }
+    }
+
+    #[inline]
+    fn penalty(&self, s: T) -> T {
+        match *self {
+            Spectral::Icat(reg) => {
+                if s > T::lit(DROP) {
+                    reg.penalty(s)
+                } else {
+                    T::zero()
+                }
+            }
+            Spectral::Paper(reg, alpha) => reg.penalty(alpha * alpha * s),
+        }
+    }
+
+    /// Eigenvalues strictly above this leave `f` unregularized.
+    #[inline]
+    fn fast_threshold(&self) -> T {
+        match *self {
+            Spectral::Icat(reg) => {
+                let d = T::lit(DROP);
+                if reg.threshold() > d {
+                    reg.threshold()
+                } else {
+                    d
+                }
+            }
+            Spectral::Paper(reg, alpha) => reg.threshold() / (alpha * alpha),
+        }
+    }
+
+    /// The shift `1 - α` of the paper's form (zero for iCAT): unregularized, `f(S)` is
+    /// `α(α²S + (1-α)I)⁻¹`.
+    #[inline]
+    fn alpha(&self) -> T {
+        match *self {
+            Spectral::Icat(_) => T::one(),
+            Spectral::Paper(_, alpha) => alpha,
+        }
+    }
+}
+
+/// What a factorization found, for the per-level diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FactorInfo<T> {
+    /// Numerical rank of the matrix.
+    pub rank: usize,
+    /// Number of eigen-directions where the bell penalty was non-zero.
+    pub regularized: usize,
+    /// The largest penalty applied.
+    pub max_penalty: T,
+    /// Whether the eigen-decomposition fallback ran.
+    pub eigen: bool,
+}
+
+impl<T: Real> FactorInfo<T> {
+    pub(crate) fn none() -> Self {
+        Self {
+            rank: 0,
+            regularized: 0,
+            max_penalty: T::zero(),
+            eigen: false,
+        }
+    }
+
+    /// Merges the information of two factorizations of one level.
+    pub(crate) fn merge(&mut self, other: &Self) {
+        self.regularized += other.regularized;
+        if other.max_penalty > self.max_penalty {
+            self.max_penalty = other.max_penalty;
+        }
+        self.eigen |= other.eigen;
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    Zero,
+    /// `f(S) = S⁻¹`, from the pivoted factor.
+    Inverse,
+    /// `f(S) = L G⁻² Lᵀ` on the range of a rank-deficient `S`.
+    Compressed,
+    /// `f(S) = α (α²S + (1-α)I)⁻¹`.
+    Shifted,
+    /// `f(S) = V f(Λ) Vᵀ`.
+    Eigen,
+}
+
+/// Why a factorization failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Fail {
+    Overflow,
+    NotConverged,
+}
+
+/// A factorization of a `k×k` PSD matrix (`k <= K`) that applies `f(S)` to vectors.
+pub(crate) struct Factor<T, const K: usize> {
+    k: usize,
+    r: usize,
+    mode: Mode,
+    perm: [usize; K],
+    /// pivoted Cholesky factor, or eigenvectors
+    l: SMatrix<T, K, K>,
+    /// Cholesky of `G` or of the shifted matrix
+    g: SMatrix<T, K, K>,
+    /// scratch
+    t: SMatrix<T, K, K>,
+    /// eigen-function values
+    w: [T; K],
+    scale: T,
+    pub(crate) info: FactorInfo<T>,
+}
+
+impl<T: Real, const K: usize> Factor<T, K> {
+    pub(crate) fn new() -> Self {
+        Self {
+            k: 0,
+            r: 0,
+            mode: Mode::Zero,
+            perm: [0; K],
+            l: SMatrix::zeros(),
+            g: SMatrix::zeros(),
+            t: SMatrix::zeros(),
+            w: [T::zero(); K],
+            scale: T::one(),
+            info: FactorInfo::none(),
+        }
+    }
+
+    /// Factorizes the leading `k×k` block of `m` (lower triangle read) for `f`.
+    pub(crate) fn compute(
+        &mut self,
+        m: &SMatrix<T, K, K>,
+        k: usize,
+        f: Spectral<T>,
+    ) -> Result<(), Fail> {
+        self.k = k;
+        self.info = FactorInfo::none();
+        self.mode = Mode::Zero;
+        let mut max_diag = T::zero();
+        for i in 0..k {
+            let d = m[(i, i)];
+            if !d.finite() {
+                return Err(Fail::Overflow);
+            }
+            if d > max_diag {
+                max_diag = d;
+            }
+        }
+        if !(max_diag > T::zero()) {
+            return Ok(());
+        }
+        if k == 1 {
+            let s = m[(0, 0)];
+            self.w[0] = f.eval(s);
+            self.l[(0, 0)] = T::one();
+            self.r = 1;
+            self.mode = Mode::Eigen;
+            self.note_eigenvalue(&f, s);
+            self.info.rank = 1;
+            return Ok(());
+        }
+        self.l.copy_from(m);
+        let tol = T::lit(64.0) * T::lit(k as f64) * T::EPSILON * max_diag;
+        let r = cholesky::pivoted(&mut self.l, k, &mut self.perm, tol);
+        self.r = r;
+        self.info.rank = r;
+        if r == 0 {
+            return Ok(());
+        }
+        let t = f.fast_threshold();
+        let passed = if r == k {
+            self.t.copy_from(m);
+            cholesky::factor(&mut self.t, k, t)
+        } else {
+            self.gram_of_l();
+            self.t.copy_from(&self.g);
+            cholesky::factor(&mut self.t, r, t)
+        };
+        if passed {
+            let alpha = f.alpha();
+            if alpha == T::one() {
+                if r == k {
+                    self.mode = Mode::Inverse;
+                } else {
+                    // G passed the shifted test, so it is positive definite.
+                    cholesky::factor(&mut self.g, r, T::zero());
+                    self.mode = Mode::Compressed;
+                }
+            } else {
+                let a2 = alpha * alpha;
+                let shift = T::one() - alpha;
+                for j in 0..k {
+                    for i in j..k {
+                        self.g[(i, j)] = a2 * m[(i, j)];
+                    }
+                    self.g[(j, j)] += shift;
+                }
+                if !cholesky::factor(&mut self.g, k, T::zero()) {
+                    return self.eigen(m, k, &f);
+                }
+                self.scale = alpha;
+                self.mode = Mode::Shifted;
+            }
+            return Ok(());
+        }
+        self.eigen(m, k, &f)
+    }
+
+    fn gram_of_l(&mut self) {
+        let (k, r) = (self.k, self.r);
+        for b in 0..r {
+            for a in b..r {
+                let mut s = T::zero();
+                for i in a..k {
+                    s += self.l[(i, a)] * self.l[(i, b)];
+                }
+                self.g[(a, b)] = s;
+            }
+        }
+    }
+
+    fn note_eigenvalue(&mut self, f: &Spectral<T>, s: T) {
+        let p = f.penalty(s);
+        if p > T::zero() {
+            self.info.regularized += 1;
+            if p > self.info.max_penalty {
+                self.info.max_penalty = p;
+            }
+        }
+    }
+
+    fn eigen(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
+        self.t.copy_from(m);
+        if !jacobi::eigen(&mut self.t, k, &mut self.l) {
+            return Err(Fail::NotConverged);
+        }
+        self.info.eigen = true;
+        for i in 0..k {
+            let s = self.t[(i, i)];
+            self.w[i] = f.eval(s);
+            self.note_eigenvalue(f, s);
+        }
+        self.mode = Mode::Eigen;
+        Ok(())
+    }
+
+    /// `f(S) v` for the leading `k` entries of `v`.
+    pub(crate) fn apply(&self, v: &[T; K]) -> [T; K] {
+        let k = self.k;
+        let mut out = [T::zero(); K];
+        match self.mode {
+            Mode::Zero => {}
+            Mode::Inverse => {
+                let mut x = [T::zero(); K];
+                for i in 0..k {
+                    x[i] = v[self.perm[i]];
+                }
+                cholesky::solve(&self.l, k, &mut x);
+                for i in 0..k {
+                    out[self.perm[i]] = x[i];
+                }
+            }
+            Mode::Compressed => {
+                let r = self.r;
+                let mut x = [T::zero(); K];
+                for i in 0..k {
+                    x[i] = v[self.perm[i]];
+                }
+                let mut t = [T::zero(); K];
+                for a in 0..r {
+                    let mut s = T::zero();
+                    for i in a..k {
+                        s += self.l[(i, a)] * x[i];
+                    }
+                    t[a] = s;
+                }
+                cholesky::solve(&self.g, r, &mut t);
+                cholesky::solve(&self.g, r, &mut t);
+                for i in 0..k {
+                    let mut s = T::zero();
+                    for a in 0..r.min(i + 1) {
+                        s += self.l[(i, a)] * t[a];
+                    }
+                    out[self.perm[i]] = s;
+                }
+            }
+            Mode::Shifted => {
+                out[..k].copy_from_slice(&v[..k]);
+                cholesky::solve(&self.g, k, &mut out);
+                for o in out.iter_mut().take(k) {
+                    *o *= self.scale;
+                }
+            }
+            Mode::Eigen => {
+                for c in 0..k {
+                    let mut s = T::zero();
+                    for i in 0..k {
+                        s += self.l[(i, c)] * v[i];
+                    }
+                    let s = s * self.w[c];
+                    for i in 0..k {
+                        out[i] += self.l[(i, c)] * s;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reference_apply<const K: usize>(
+        m: &SMatrix<f64, K, K>,
+        f: &Spectral<f64>,
+        v: &[f64; K],
+    ) -> [f64; K] {
+        let mut a = *m;
+        let mut vecs = SMatrix::<f64, K, K>::zeros();
+        assert!(jacobi::eigen(&mut a, K, &mut vecs));
+        let mut out = [0.0; K];
+        for c in 0..K {
+            let s: f64 = (0..K).map(|i| vecs[(i, c)] * v[i]).sum::<f64>() * f.eval(a[(c, c)]);
+            for i in 0..K {
+                out[i] += vecs[(i, c)] * s;
+            }
+        }
+        out
+    }
+
+    fn check<const K: usize>(m: SMatrix<f64, K, K>, f: Spectral<f64>, v: [f64; K]) -> Mode {
+        let mut fac = Factor::<f64, K>::new();
+        fac.compute(&m, K, f).unwrap();
+        let got = fac.apply(&v);
+        let want = reference_apply(&m, &f, &v);
+        let scale = want.iter().fold(1.0_f64, |a, b| a.max(b.abs()));
+        for i in 0..K {
+            assert!(
+                (got[i] - want[i]).abs() < 1e-10 * scale,
+                "{:?}: {got:?} vs {want:?}",
+                fac.mode
+            );
+        }
+        fac.mode
+    }
+
+    #[test]
+    fn every_mode_agrees_with_the_eigen_definition() {
+        let reg = Regularization::new(1e-3, 1e-2).unwrap();
+        let b = SMatrix::<f64, 5, 5>::from_fn(|i, j| ((i * 3 + j * 5) % 7) as f64 * 0.3 - 0.9);
+        let full = b * b.transpose() + SMatrix::<f64, 5, 5>::identity() * 0.1;
+        let u = SMatrix::<f64, 5, 2>::from_fn(|i, j| (i + 2 * j) as f64 * 0.4 - 0.7);
+        let low = u * u.transpose();
+        let v = [1.0, -0.5, 2.0, 0.25, -1.5];
+        assert_eq!(check(full, Spectral::Icat(reg), v), Mode::Inverse);
+        assert_eq!(check(low, Spectral::Icat(reg), v), Mode::Compressed);
+        assert_eq!(check(full, Spectral::Paper(reg, 0.7), v), Mode::Shifted);
+        let tiny = full * 1e-3;
+        assert_eq!(check(tiny, Spectral::Icat(reg), v), Mode::Eigen);
+        assert_eq!(check(tiny, Spectral::Paper(reg, 1.0), v), Mode::Eigen);
+    }
+}
