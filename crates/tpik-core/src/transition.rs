@@ -8,8 +8,21 @@ use crate::error::{Error, Result, finite_param};
 use crate::scalar::Real;
 
 /// The ramp of one level: 1 in both actions, rising if it enters, falling if it leaves, 0 in
-/// neither. `elapsed` is the time since the switch (negative counts as 0).
-pub fn ramp<T: Real>(in_previous: bool, in_current: bool, elapsed: T, duration: T) -> T {
+/// neither. `elapsed` is the time since the switch (negative counts as 0), `duration > 0`.
+pub fn ramp<T: Real>(in_previous: bool, in_current: bool, elapsed: T, duration: T) -> Result<T> {
+    let elapsed = finite_param("elapsed", elapsed, "a finite time")?;
+    let duration = finite_param("duration", duration, "a finite, positive duration")?;
+    if !(duration > T::zero()) {
+        return Err(Error::InvalidParameter {
+            name: "duration",
+            value: duration.to_f64(),
+            expected: "a positive transition duration",
+        });
+    }
+    Ok(ramp_unchecked(in_previous, in_current, elapsed, duration))
+}
+
+fn ramp_unchecked<T: Real>(in_previous: bool, in_current: bool, elapsed: T, duration: T) -> T {
     let elapsed = if elapsed > T::zero() {
         elapsed
     } else {
@@ -110,7 +123,12 @@ impl<T: Real, const A: usize> Actions<T, A> {
         if !self.smooth {
             return Ok(if after { T::one() } else { T::zero() });
         }
-        Ok(ramp(before, after, now - self.switched_at, self.duration))
+        Ok(ramp_unchecked(
+            before,
+            after,
+            now - self.switched_at,
+            self.duration,
+        ))
     }
 }
 

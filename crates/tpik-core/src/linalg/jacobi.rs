@@ -26,17 +26,46 @@ pub(crate) fn eigen<T: Real, const K: usize>(
             a[(j, i)] = a[(i, j)];
         }
     }
+    // work on a / max|aᵢⱼ| so that sums of squares cannot overflow
+    let mut scale = T::zero();
+    for j in 0..k {
+        for i in 0..k {
+            let v = a[(i, j)].abs();
+            if !v.finite() {
+                return false;
+            }
+            if v > scale {
+                scale = v;
+            }
+        }
+    }
+    if scale == T::zero() {
+        return true;
+    }
+    let inv = T::one() / scale;
     let mut norm = T::zero();
     for j in 0..k {
         for i in 0..k {
+            a[(i, j)] *= inv;
             norm += a[(i, j)] * a[(i, j)];
         }
     }
-    if !norm.finite() {
-        return false;
-    }
     let eps = T::EPSILON;
     let tol = eps * eps * norm;
+    let converged = sweep(a, k, v, tol);
+    for i in 0..k {
+        a[(i, i)] *= scale;
+    }
+    converged
+}
+
+/// Jacobi sweeps until the off-diagonal mass is at most `tol`.
+fn sweep<T: Real, const K: usize>(
+    a: &mut SMatrix<T, K, K>,
+    k: usize,
+    v: &mut SMatrix<T, K, K>,
+    tol: T,
+) -> bool {
     for _ in 0..MAX_SWEEPS {
         let mut off = T::zero();
         for q in 1..k {

@@ -1,0 +1,324 @@
+//! Properties of the recursion, each over hundreds of seeded random cases, in both forms.
+
+mod common;
+
+use common::*;
+use nalgebra::SVector;
+use tpik::core::{Params, Solver};
+
+/// Negligible regularization: the bell acts only below eigenvalue 1e-10 (under the 1e-8 drop).
+fn icat_exact(eta: f64) -> Params<f64> {
+    Params::icat(1e-12, 1e-10, eta).unwrap()
+}
+
+fn paper_exact() -> Params<f64> {
+    Params::paper(1e-12, 1e-10).unwrap()
+}
+
+fn split_rows(levels: &[Level]) -> Vec<Level> {
+    levels
+        .iter()
+        .flat_map(|l| {
+            (0..l.a.len()).map(move |i| Level {
+                j: faer::Mat::from_fn(1, l.j.ncols(), |_, c| l.j[(i, c)]),
+                a: vec![l.a[i]],
+                x: vec![l.x[i]],
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn binary_activations_give_the_lexicographic_least_squares_solution() {
+    let w: Vec<f64> = (0..13).map(|i| if i < 7 { 0.2 } else { 1.0 }).collect();
+    for seed in 0..300 {
+        let mut r = rng(10_000 + seed);
+        // at most 10 active rows on 13 DOF: every level feasible, full row rank
+        let levels = random_levels(&mut r, 13, &[3, 1, 2, 4], true);
+        let want = lexicographic(&levels, 13, Some(&w));
+        for params in [icat_exact(1.0), icat_exact(10.0), paper_exact()] {
+            let mut s = Solver::<f64, 13>::new(params);
+            let got = tpik_solve(&mut s, &levels, &[false; 4], Some(&w)).unwrap();
+            let err = rel_err(&got, &want);
+            assert!(err < 1e-8, "seed {seed} {:?}: {err:e}", params.algorithm());
+        }
+    }
+}
+
+#[test]
+fn infeasible_levels_give_least_squares_in_strict_order() {
+    let w = vec![1.0; 13];
+    for seed in 0..300 {
+        let mut r = rng(11_000 + seed);
+        // 16 rows on 13 DOF: the last level can only be met in least squares
+        let levels = random_levels(&mut r, 13, &[7, 1, 2, 6], true);
+        let mut s = Solver::<f64, 13>::new(icat_exact(1.0));
+        let got = tpik_solve(&mut s, &levels, &[false; 4], Some(&w)).unwrap();
+        let err = rel_err(&got, &lexicographic(&levels, 13, Some(&w)));
+        assert!(err < 1e-8, "seed {seed} iCAT: {err:e}");
+        // the paper's form gives every inequality row its own priority
+        let mut s = Solver::<f64, 13>::new(paper_exact());
+        let got = tpik_solve(&mut s, &levels, &[false; 4], Some(&w)).unwrap();
+        let err = rel_err(&got, &lexicographic(&split_rows(&levels), 13, Some(&w)));
+        assert!(err < 1e-8, "seed {seed} paper: {err:e}");
+    }
+}
+
+#[test]
+fn a_lower_level_never_changes_what_a_fully_active_feasible_level_achieved() {
+    for seed in 0..300 {
+        let mut r = rng(12_000 + seed);
+        let mut levels = random_levels(&mut r, 13, &[3, 2, 4, 6, 5], false);
+        levels[2].a = vec![1.0; 4]; // fully active, and feasible (at most 5 rows above it)
+        for (params, eq) in [
+            (Params::icat(1e-3, 1e-4, 1.0).unwrap(), [false; 5]),
+            (
+                Params::paper(1e-3, 1e-4).unwrap(),
+                [false, false, true, false, false],
+            ),
+        ] {
+            let mut s = Solver::<f64, 13>::new(params);
+            s.reset();
+            for (l, &e) in levels.iter().zip(&eq).take(3) {
+                push(&mut s, l, e).unwrap();
+            }
+            let j = to_smatrix::<4, 13>(&levels[2].j);
+            let achieved = j * s.y();
+            for (l, &e) in levels.iter().zip(&eq).skip(3) {
+                push(&mut s, l, e).unwrap();
+            }
+            s.least_priority(&SVector::repeat(1.0)).unwrap();
+            let after = j * s.finish().unwrap();
+            let drift = (after - achieved).norm() / achieved.norm().max(1e-3);
+            assert!(
+                drift < 1e-9,
+                "seed {seed} {:?}: {drift:e} (level 2 report {:?})",
+                params.algorithm(),
+                s.reports()[2]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_level_with_all_activations_zero_changes_nothing() {
+    for seed in 0..300 {
+        let mut r = rng(13_000 + seed);
+        let levels = random_levels(&mut r, 9, &[3, 2, 4], false);
+        let mut with_zero = levels.clone();
+        let mut zero = random_levels(&mut r, 9, &[5], false).remove(0);
+        zero.a = vec![0.0; 5];
+        with_zero.insert(1 + (seed % 3) as usize, zero);
+        let w = vec![1.0; 9];
+        for params in [
+            Params::icat(1e-3, 1e-4, 1.0).unwrap(),
+            Params::paper(1e-3, 1e-4).unwrap(),
+        ] {
+            let mut s = Solver::<f64, 9>::new(params);
+            let a = tpik_solve(&mut s, &levels, &[false; 3], Some(&w)).unwrap();
+            let b = tpik_solve(&mut s, &with_zero, &[false; 4], Some(&w)).unwrap();
+            assert_eq!(a, b, "seed {seed}");
+            assert!(s.reports()[1 + (seed % 3) as usize].skipped());
+        }
+    }
+}
+
+#[test]
+fn rows_with_zero_activation_are_exactly_inert() {
+    for seed in 0..300 {
+        let mut r = rng(14_000 + seed);
+        let levels = random_levels(&mut r, 9, &[4, 3], false);
+        // the same hierarchy with the zero-activation rows deleted
+        let pruned: Vec<Level> = levels
+            .iter()
+            .filter_map(|l| {
+                let idx: Vec<usize> = (0..l.a.len()).filter(|&i| l.a[i] > 0.0).collect();
+                (!idx.is_empty()).then(|| Level {
+                    j: faer::Mat::from_fn(idx.len(), 9, |i, c| l.j[(idx[i], c)]),
+                    a: idx.iter().map(|&i| l.a[i]).collect(),
+                    x: idx.iter().map(|&i| l.x[i]).collect(),
+                })
+            })
+            .collect();
+        let w = vec![1.0; 9];
+        let mut s = Solver::<f64, 9>::new(Params::icat(1e-3, 1e-4, 1.0).unwrap());
+        let a = tpik_solve(&mut s, &levels, &[false; 2], Some(&w)).unwrap();
+        let b = tpik_solve(&mut s, &pruned, &vec![false; pruned.len()], Some(&w)).unwrap();
+        assert!(rel_err(&a, &b) < 1e-14, "seed {seed}");
+    }
+}
+
+/// The largest `‖y(α + h) - y(α)‖ / h` as activation `row` of level `level` sweeps 0 → 1.
+fn sweep(params: Params<f64>, levels: &[Level], level: usize, row: usize, h: f64) -> f64 {
+    let steps = (1.0 / h).round() as usize;
+    let mut s = Solver::<f64, 9>::new(params);
+    let mut levels = levels.to_vec();
+    let mut prev: Option<Vec<f64>> = None;
+    let mut worst: f64 = 0.0;
+    for k in 0..=steps {
+        levels[level].a[row] = k as f64 * h;
+        let y = tpik_solve(&mut s, &levels, &[false; 3], Some(&[1.0; 9])).unwrap();
+        if let Some(p) = &prev {
+            let d: Vec<f64> = y.iter().zip(p).map(|(a, b)| a - b).collect();
+            worst = worst.max(norm(&d) / h);
+        }
+        prev = Some(y);
+    }
+    worst
+}
+
+#[test]
+fn y_is_continuous_in_every_activation() {
+    for seed in 0..40 {
+        let mut r = rng(15_000 + seed);
+        let levels = random_levels(&mut r, 9, &[3, 2, 5], false);
+        let (level, row) = ((seed % 3) as usize, 0);
+        // bells with threshold² >= λ (the authors' MATLAB defaults among them); see
+        // `Params::icat` on why threshold² << λ is continuous but steeper than any sampling
+        for params in [
+            Params::icat(1e-4, 1e-2, 10.0).unwrap(),
+            Params::icat(1e-3, 5e-2, 1.0).unwrap(),
+            Params::paper(1e-3, 1e-2).unwrap(),
+        ] {
+            let coarse = sweep(params, &levels, level, row, 1e-3);
+            let fine = sweep(params, &levels, level, row, 1e-4);
+            // a jump of size d shows as d/h: ten times larger at the finer step, where a
+            // Lipschitz y gives the same slope
+            assert!(
+                fine < 1.5 * coarse + 1e-6 && fine < 1e3,
+                "seed {seed} {:?}: slope {coarse} at h = 1e-3, {fine} at h = 1e-4",
+                params.algorithm()
+            );
+        }
+    }
+}
+
+#[test]
+fn singular_and_rank_deficient_jacobians_give_bounded_y() {
+    for seed in 0..300 {
+        let mut r = rng(16_000 + seed);
+        let mut levels = random_levels(&mut r, 9, &[4, 3, 6], false);
+        // level 0: two equal rows; level 1: nearly dependent; level 2: rank 1 of 6 rows
+        for c in 0..9 {
+            levels[0].j[(1, c)] = levels[0].j[(0, c)];
+            levels[1].j[(2, c)] = levels[1].j[(1, c)] * (1.0 + 1e-7);
+        }
+        let u = random_vec(&mut r, 6, 1.0);
+        let v = random_vec(&mut r, 9, 1.0);
+        levels[2].j = faer::Mat::from_fn(6, 9, |i, c| u[i] * v[c]);
+        for l in levels.iter_mut() {
+            for a in l.a.iter_mut() {
+                *a = 1.0;
+            }
+        }
+        let w = vec![1.0; 9];
+        let mut bounded = Solver::<f64, 9>::new(Params::icat(1e-3, 1e-4, 1.0).unwrap());
+        let y = tpik_solve(&mut bounded, &levels, &[false; 3], Some(&w)).unwrap();
+        assert!(
+            y.iter().all(|v| v.is_finite()) && norm(&y) < 1e3,
+            "seed {seed}: {}",
+            norm(&y)
+        );
+        let mut paper = Solver::<f64, 9>::new(Params::paper(1e-3, 1e-4).unwrap());
+        let y = tpik_solve(&mut paper, &levels, &[false; 3], Some(&w)).unwrap();
+        assert!(norm(&y) < 1e3, "seed {seed}: {}", norm(&y));
+    }
+}
+
+#[test]
+fn the_bound_on_y_comes_from_the_regularization() {
+    // one near-singular 2-row level: its small singular value is about 3e-4 (its square above
+    // the 1e-8 drop, below the bell's threshold)
+    let mut worst_unreg: f64 = 0.0;
+    for seed in 0..50 {
+        let mut r = rng(17_000 + seed);
+        let mut l = random_levels(&mut r, 9, &[2], false).remove(0);
+        for c in 0..9 {
+            l.j[(1, c)] = l.j[(0, c)] + 5e-4 * l.j[(1, c)];
+        }
+        l.a = vec![1.0, 1.0];
+        l.x = vec![1.0, -1.0];
+        let regularized = tpik_solve(
+            &mut Solver::<f64, 9>::new(Params::icat(1e-3, 1e-4, 1.0).unwrap()),
+            std::slice::from_ref(&l),
+            &[false],
+            None,
+        )
+        .unwrap();
+        let plain = tpik_solve(
+            &mut Solver::<f64, 9>::new(Params::icat(0.0, 1e-4, 1.0).unwrap()),
+            std::slice::from_ref(&l),
+            &[false],
+            None,
+        )
+        .unwrap();
+        assert!(
+            norm(&regularized) < 1e2,
+            "seed {seed}: {}",
+            norm(&regularized)
+        );
+        worst_unreg = worst_unreg.max(norm(&plain));
+    }
+    assert!(
+        worst_unreg > 1e3,
+        "without λ the same cases blow up: {worst_unreg}"
+    );
+}
+
+#[test]
+fn the_least_priority_level_runs_and_minimizes_the_vehicle_velocity() {
+    // y = [q̇ (7); v (6)]: with w = [0; 1] the vehicle moves only when it must (eq. 24)
+    let w: Vec<f64> = (0..13).map(|i| if i < 7 { 0.0 } else { 1.0 }).collect();
+    for seed in 0..200 {
+        let mut r = rng(18_000 + seed);
+        let mut levels = random_levels(&mut r, 13, &[3, 2], true);
+        for l in levels.iter_mut() {
+            l.a.fill(1.0);
+        }
+        for params in [icat_exact(1.0), paper_exact()] {
+            let mut s = Solver::<f64, 13>::new(params);
+            let without = tpik_solve(&mut s, &levels, &[false; 2], None).unwrap();
+            let with = tpik_solve(&mut s, &levels, &[false; 2], Some(&w)).unwrap();
+            let v = |y: &[f64]| norm(&y[7..]);
+            // 5 rows on 7 arm joints: the arm alone can do it, so the vehicle stays still
+            assert!(
+                v(&with) < 1e-8 && v(&without) > 1e-3,
+                "seed {seed}: {} -> {}",
+                v(&without),
+                v(&with)
+            );
+            assert!(rel_err(&with, &lexicographic(&levels, 13, Some(&w))) < 1e-8);
+        }
+    }
+}
+
+#[test]
+fn saturation_keeps_y_in_bounds_and_serves_higher_levels_first() {
+    for seed in 0..200 {
+        let mut r = rng(19_000 + seed);
+        let mut levels = random_levels(&mut r, 9, &[2, 3], true);
+        for l in levels.iter_mut() {
+            for x in l.x.iter_mut() {
+                *x *= 10.0;
+            }
+        }
+        let bound = SVector::<f64, 9>::repeat(0.5);
+        let mut s = Solver::<f64, 9>::new(icat_exact(1.0));
+        s.set_bounds(&-bound, &bound, 0.0).unwrap();
+        let y = tpik_solve(&mut s, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
+        assert!(
+            y.iter().all(|v| v.abs() <= 0.5 + 1e-12),
+            "seed {seed}: {y:?}"
+        );
+        // the first level's increment is only scaled, so it keeps its direction
+        let rep = s.reports();
+        assert!(rep[0].saturation <= 1.0 && rep[1].saturation <= rep[0].saturation.max(1.0));
+        // with the authors' 10 % floor the final scaling still lands inside the bounds
+        s.set_bounds(&-bound, &bound, 0.1).unwrap();
+        let y = tpik_solve(&mut s, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
+        assert!(
+            y.iter().all(|v| v.abs() <= 0.5 + 1e-12),
+            "seed {seed}: {y:?}"
+        );
+    }
+}
