@@ -2,7 +2,10 @@
 //!
 //! Task-priority control for floating manipulators: the facade over the project's crates.
 //!
-//! - [`core`] (`tpik-core`): the allocation-free, `no_std` task-priority engine.
+//! - [`core`] (`tpik-core`): the allocation-free, `no_std` task-priority engine;
+//! - [`demo`]: a representative hierarchy of the authors' shape (main job, benchmarks, tests).
 #![warn(missing_docs)]
 
 pub use tpik_core as core;
+
+pub mod demo;

@@ -1,10 +1,11 @@
-//! One iCAT level (REFERENCE §1.2), computed through its structure:
+//! One iCAT level (REFERENCE §1.2), computed through its structure, in the coordinates of
+//! `Z` (see [`super::state`]; `Q = I - Z K Zᵀ`, tildes mark coordinates):
 //!
 //! ```text
-//! X = J Q,  B = A^½ X,  S = B Bᵀ (m×m)
-//! X#I = P(XᵀAX) XᵀA² = Bᵀ g(S) A^{3/2}         (XᵀA²X + H = XᵀAX has rank ≤ m)
-//! X#Q = P(XᵀAX + η(I-Q)ᵀ(I-Q)) XᵀA²            (= X#I while Q = I)
-//! W = X X#Q,  ρ ← ρ + Q X#I W (ẋ - J ρ),  Q ← Q (I - X#I X)
+//! X̃ = J̃ (I - K),  B̃ = A^½ X̃,  S = B̃ B̃ᵀ (m×m)
+//! X#I = P(XᵀAX) XᵀA² = Bᵀ g(S) A^{3/2}              (XᵀA²X + H = XᵀAX has rank ≤ m)
+//! X#Q = P(XᵀAX + η(I-Q)ᵀ(I-Q)) XᵀA², with M̃ = B̃ᵀB̃ + η KᵀK   (= X#I while Q = I)
+//! W = X X#Q,  ρ ← ρ + Q X#I W (ẋ - J ρ),  Q ← Q (I - X#I X)  ⇔  K ← K + (I - K) X̃#I X̃
 //! ```
 //!
 //! `P`, `g` are the regularized spectral inverse of [`Spectral::Icat`]; each is a Cholesky
@@ -12,23 +13,23 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::state::Rows;
+use super::state::Coords;
 use super::{Solver, Step};
-use crate::linalg::dense::{cols_times, gram_rows, rows_t_times, rows_times, times};
-use crate::linalg::spectral::{Factor, Fail, Spectral};
+use crate::linalg::dense::{axpy, col, col_mut, combine, dots, gram, times};
+use crate::linalg::spectral::{Factor, FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
 impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     /// Applies one iCAT level; `update_q` is false for the last level, whose `Q` nobody reads.
     pub(super) fn icat<const M: usize>(
         &mut self,
-        rows: &Rows<T, M, N>,
+        lv: &Coords<T, M, N>,
         update_q: bool,
     ) -> Result<Step<T>, Fail> {
-        let m = rows.m;
+        let m = lv.m;
         if m == 0 {
             return Ok(Step {
-                info: crate::linalg::spectral::FactorInfo::none(),
+                info: FactorInfo::none(),
                 saturation: T::one(),
             });
         }
@@ -40,91 +41,81 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             ..
         } = self;
         let spectral = Spectral::Icat(params.reg);
-        let x = state.project(rows);
-        let e = state.residual(rows);
+        let d = state.d;
+        let xt = state.project(lv);
         let mut sa = [T::zero(); M];
         let mut a32 = [T::zero(); M];
         let mut a2 = [T::zero(); M];
         for i in 0..m {
-            let a = rows.a[i];
+            let a = lv.a[i];
             sa[i] = a.sqrt();
             a32[i] = a * sa[i];
             a2[i] = a * a;
         }
-        let mut b = x;
-        for c in 0..N {
-            for i in 0..m {
-                b[(i, c)] *= sa[i];
+        let mut bt = xt;
+        for i in 0..m {
+            for v in col_mut(&mut bt, i) {
+                *v *= sa[i];
             }
         }
-        let s = gram_rows(&b, m);
         let mut fs = Factor::<T, M>::new();
-        fs.compute(&s, m, spectral)?;
+        fs.compute(&gram(&bt, m), m, spectral)?;
         let mut info = fs.info;
 
-        // X#I u = Bᵀ g(S) (a^{3/2} ⊙ u)
-        let xi_times = |u: &[T; M]| rows_t_times(&b, &fs.apply(&times(&a32, u, m)), m);
+        // X̃#I u = B̃ᵀ g(S) (a^{3/2} ⊙ u)
+        let xi_times = |u: &[T; M]| combine(&bt, &fs.apply(&times(&a32, u, m)), m);
 
         // W e = X X#Q e
-        let we = if state.q_identity {
-            rows_times(&x, &xi_times(&e), m)
+        let we = if lv.first {
+            dots(&xt, &xi_times(&lv.e), m)
         } else {
-            normal_matrix(&mut scratch.mat, &b, m, &state.q, params.eta);
-            scratch.factor.compute(&scratch.mat, N, spectral)?;
+            let mat = &mut scratch.mat;
+            state.ktk(params.eta, mat);
+            for r in 0..m {
+                let b = col(&bt, r);
+                for j in 0..d {
+                    axpy(&mut col_mut(mat, j)[j..d], b[j], &b[j..d]);
+                }
+            }
+            scratch.factor.compute(mat, d, spectral)?;
             info.merge(&scratch.factor.info);
-            let v = rows_t_times(&x, &times(&a2, &e, m), m);
+            let v = combine(&xt, &times(&a2, &lv.e, m), m);
             let z = scratch.factor.apply(&v.into());
-            rows_times(&x, &SVector::from(z), m)
+            dots(&xt, &SVector::from(z), m)
         };
 
         let sat = if update_q {
-            // X#I = Bᵀ g(S) A^{3/2}, column by column; C = Q X#I
+            // X̃#I column by column; C̃ = (I - K) X̃#I
             let mut xi = SMatrix::<T, N, M>::zeros();
-            for col in 0..m {
+            for c in 0..m {
                 let mut unit = [T::zero(); M];
-                unit[col] = T::one();
-                xi.set_column(col, &xi_times(&unit));
+                unit[c] = T::one();
+                xi.set_column(c, &xi_times(&unit));
             }
-            let c = state.q_times_cols(&xi, m);
-            let dy = cols_times(&c, &we, m);
-            let sat = Self::add(state, saturation, dy);
-            state.subtract(&c, &x, m);
+            let c = if lv.first {
+                xi
+            } else {
+                state.i_minus_k_cols(&xi, m)
+            };
+            let mut delta = SVector::<T, N>::zeros();
+            for i in 0..m {
+                axpy(delta.as_mut_slice(), we[i], col(&c, i));
+            }
+            let sat = Self::add(state, saturation, state.expand(&delta));
+            state.update(&c, &xt, m);
             sat
         } else {
-            let dy = state.q_times(&xi_times(&we));
-            Self::add(state, saturation, dy)
+            let delta = xi_times(&we);
+            let delta = if lv.first {
+                delta
+            } else {
+                state.i_minus_k(&delta)
+            };
+            Self::add(state, saturation, state.expand(&delta))
         };
         Ok(Step {
             info,
             saturation: sat,
         })
-    }
-}
-
-/// The lower triangle of `BᵀB + η(I-Q)ᵀ(I-Q)`, with
-/// `((I-Q)ᵀ(I-Q))ᵢⱼ = δᵢⱼ - Qⱼᵢ - Qᵢⱼ + qᵢ·qⱼ` from the columns `qᵢ` of `Q`.
-fn normal_matrix<T: Real, const M: usize, const N: usize>(
-    out: &mut SMatrix<T, N, N>,
-    b: &SMatrix<T, M, N>,
-    m: usize,
-    q: &SMatrix<T, N, N>,
-    eta: T,
-) {
-    for j in 0..N {
-        let qj = q.column(j);
-        let bj = b.column(j);
-        for i in j..N {
-            let qi = q.column(i);
-            let bi = b.column(i);
-            let mut bb = T::zero();
-            for r in 0..m {
-                bb += bi[r] * bj[r];
-            }
-            let mut r = qi.dot(&qj) - q[(j, i)] - q[(i, j)];
-            if i == j {
-                r += T::one();
-            }
-            out[(i, j)] = bb + eta * r;
-        }
     }
 }

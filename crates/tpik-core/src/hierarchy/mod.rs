@@ -224,10 +224,10 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             check_activations(index, activation)?;
             check_vector(index, Input::Reference, reference)?;
             let rows = Rows::gather(jacobian, activation, reference);
-            let step = match s.params.algorithm {
-                Algorithm::Icat => s.icat(&rows, true),
-                Algorithm::Paper => s.paper_rows(&rows),
-            };
+            let step = s.state.coords(&rows).and_then(|lv| match s.params.algorithm {
+                Algorithm::Icat => s.icat(&lv, true),
+                Algorithm::Paper => s.paper_rows(&rows, &lv),
+            });
             s.finish_level(index, &rows, step)
         })
     }
@@ -247,10 +247,10 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             check_vector(index, Input::Reference, reference)?;
             let a = SVector::<T, M>::repeat(alpha);
             let rows = Rows::gather(jacobian, &a, reference);
-            let step = match s.params.algorithm {
-                Algorithm::Icat => s.icat(&rows, true),
-                Algorithm::Paper => s.paper_equality(&rows, alpha, true),
-            };
+            let step = s.state.coords(&rows).and_then(|lv| match s.params.algorithm {
+                Algorithm::Icat => s.icat(&lv, true),
+                Algorithm::Paper => s.paper_equality(&lv, alpha, true),
+            });
             s.finish_level(index, &rows, step)
         })
     }
@@ -262,10 +262,17 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
         let r = self.run(LevelKind::LeastPriority, N, |s, index| {
             check_vector(index, Input::Weights, weights)?;
             let rows = Rows::<T, N, N>::weights(weights);
-            let step = match s.params.algorithm {
-                Algorithm::Icat => s.icat(&rows, false),
-                Algorithm::Paper => s.paper_equality(&rows, T::one(), false),
+            // J = c·I acts in span(Z) only; other weights need their own directions
+            let uniform = weights.iter().all(|w| *w == weights[0]);
+            let lv = if uniform {
+                Ok(s.state.identity_coords(weights[0]))
+            } else {
+                s.state.coords(&rows)
             };
+            let step = lv.and_then(|lv| match s.params.algorithm {
+                Algorithm::Icat => s.icat(&lv, false),
+                Algorithm::Paper => s.paper_equality(&lv, T::one(), false),
+            });
             s.finish_level(index, &rows, step)
         });
         self.closed = true;
@@ -321,7 +328,7 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             return Err(Error::Overflow { level: index });
         }
         let mut report = LevelReport::empty(index, LevelKind::Inequality, M);
-        let jy = crate::linalg::dense::rows_times(&rows.j, &self.state.rho, rows.m);
+        let jy = crate::linalg::dense::dots(&rows.jt, &self.state.rho, rows.m);
         let (mut req, mut ach, mut res) = (T::zero(), T::zero(), T::zero());
         for i in 0..rows.m {
             let a = rows.a[i];

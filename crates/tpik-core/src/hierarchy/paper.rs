@@ -1,4 +1,4 @@
-//! The paper's form of the recursion (section 3.3-3.4).
+//! The paper's form of the recursion (section 3.3-3.4), in the coordinates of `Z`.
 //!
 //! Scalar inequality rows, eq. (20) with the row pseudo-inverse of eq. (17):
 //!
@@ -14,9 +14,9 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::state::Rows;
+use super::state::{Coords, Rows};
 use super::{Solver, Step};
-use crate::linalg::dense::{cols_times, gram_rows, rows_t_times};
+use crate::linalg::dense::{axpy, col, combine, dot, gram};
 use crate::linalg::spectral::{Factor, FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
@@ -25,6 +25,7 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     pub(super) fn paper_rows<const M: usize>(
         &mut self,
         rows: &Rows<T, M, N>,
+        lv: &Coords<T, M, N>,
     ) -> Result<Step<T>, Fail> {
         let Self {
             params,
@@ -36,19 +37,16 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
         let mut info = FactorInfo::none();
         let mut sat = T::one();
         let tiny = T::EPSILON * T::EPSILON;
-        for i in 0..rows.m {
-            let a = rows.a[i];
-            let h = SVector::<T, N>::from_fn(|c, _| rows.j[(i, c)]);
-            let hq = if state.q_identity {
-                h
-            } else {
-                state.q.tr_mul(&h)
-            };
+        for i in 0..lv.m {
+            let a = lv.a[i];
+            // ĥ = h Q, with Q as the rows before this one left it
+            let hq = state.project_row(col(&lv.jc, i));
             let s = hq.norm_squared();
             if !s.finite() {
                 return Err(Fail::Overflow);
             }
-            if s > tiny * h.norm_squared() {
+            let h = col(&rows.jt, i);
+            if s > tiny * dot(h, h) {
                 info.rank += 1;
             }
             let p = reg.penalty(a * a * s);
@@ -58,15 +56,14 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
                     info.max_penalty = p;
                 }
             }
-            let g = hq * reg.paper(s, a);
-            let qg = state.q_times(&g);
-            let e = rows.x[i] - h.dot(&state.rho);
-            let f = Self::add(state, saturation, qg * (a * e));
+            let cg = state.i_minus_k(&(hq * reg.paper(s, a)));
+            let e = rows.x[i] - dot(h, state.rho.as_slice());
+            let f = Self::add(state, saturation, state.expand(&(cg * (a * e))));
             if f < sat {
                 sat = f;
             }
-            state.q.ger(-a, &qg, &hq, T::one());
-            state.q_identity = false;
+            // Q ← Q (I - Ĝ^# α ĥ)  ⇔  K ← K + (I - K) Ĝ^# (α ĥ)
+            state.rank_one(&cg, &(hq * a));
         }
         Ok(Step {
             info,
@@ -77,11 +74,11 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     /// An equality level with one activation `alpha` (eq. 22); `update_q` as in iCAT.
     pub(super) fn paper_equality<const M: usize>(
         &mut self,
-        rows: &Rows<T, M, N>,
+        lv: &Coords<T, M, N>,
         alpha: T,
         update_q: bool,
     ) -> Result<Step<T>, Fail> {
-        let m = rows.m;
+        let m = lv.m;
         if m == 0 {
             return Ok(Step {
                 info: FactorInfo::none(),
@@ -94,30 +91,32 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             saturation,
             ..
         } = self;
-        let x = state.project(rows);
-        let mut e = state.residual(rows);
+        let xt = state.project(lv);
+        let mut e = lv.e;
         for v in e.iter_mut().take(m) {
             *v *= alpha;
         }
-        let s = gram_rows(&x, m);
         let mut fs = Factor::<T, M>::new();
-        fs.compute(&s, m, Spectral::Paper(params.reg, alpha))?;
-        let pinv_times = |u: &[T; M]| rows_t_times(&x, &fs.apply(u), m);
+        fs.compute(&gram(&xt, m), m, Spectral::Paper(params.reg, alpha))?;
+        let pinv_times = |u: &[T; M]| combine(&xt, &fs.apply(u), m);
         let sat = if update_q {
             let mut gp = SMatrix::<T, N, M>::zeros();
-            for col in 0..m {
+            for c in 0..m {
                 let mut unit = [T::zero(); M];
-                unit[col] = T::one();
-                gp.set_column(col, &pinv_times(&unit));
+                unit[c] = T::one();
+                gp.set_column(c, &pinv_times(&unit));
             }
-            let c = state.q_times_cols(&gp, m);
-            let sat = Self::add(state, saturation, cols_times(&c, &e, m));
-            let ax = x * alpha;
-            state.subtract(&c, &ax, m);
+            let c = state.i_minus_k_cols(&gp, m);
+            let mut delta = SVector::<T, N>::zeros();
+            for i in 0..m {
+                axpy(delta.as_mut_slice(), e[i], col(&c, i));
+            }
+            let sat = Self::add(state, saturation, state.expand(&delta));
+            state.update(&c, &(xt * alpha), m);
             sat
         } else {
-            let dy = state.q_times(&pinv_times(&e));
-            Self::add(state, saturation, dy)
+            let delta = state.i_minus_k(&pinv_times(&e));
+            Self::add(state, saturation, state.expand(&delta))
         };
         Ok(Step {
             info: fs.info,

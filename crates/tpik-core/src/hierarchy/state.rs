@@ -1,14 +1,26 @@
 //! The recursion's state `(ρ, Q)` and the rows of the level being solved.
+//!
+//! `Q` is never formed. Every level changes `Q` only on the span of the rows it constrains,
+//! so `Q = I - Z K Zᵀ` with `Z` (`N×d`) an orthonormal basis of the directions the levels so
+//! far constrain and `K` a `d×d` matrix: the recursion runs in those `d ≤ N` coordinates,
+//! which is exact (every term of eq. 20 and of iCAT lives in `span(Z)`) and cheap while few
+//! directions are constrained.
 
 use nalgebra::{SMatrix, SVector};
 
+use crate::linalg::dense::{axpy, col, col_mut, dot};
+use crate::linalg::spectral::Fail;
 use crate::scalar::Real;
 
-/// The rows of a level that can influence the result: those with a non-zero activation and
-/// a non-zero Jacobian row. Rows with activation 0 contribute nothing to any term of either
-/// form (`XᵀA²` and `XᵀAX` vanish on them), so dropping them is exact.
+/// Relative residual below which a row adds no new direction to `Z` (rounding level: a row
+/// in `span(Z)` leaves about `1e-16` after two Gram-Schmidt passes).
+const NEW_DIRECTION: f64 = 1e-14;
+
+/// The rows of a level that can influence the result: those with a non-zero activation.
+/// Rows with activation 0 contribute nothing to any term of either form (`XᵀA²` and `XᵀAX`
+/// vanish on them), so dropping them is exact. Rows are stored as the columns of `jt`.
 pub(crate) struct Rows<T, const M: usize, const N: usize> {
-    pub(crate) j: SMatrix<T, M, N>,
+    pub(crate) jt: SMatrix<T, N, M>,
     pub(crate) a: [T; M],
     pub(crate) x: [T; M],
     pub(crate) m: usize,
@@ -18,7 +30,7 @@ impl<T: Real, const M: usize, const N: usize> Rows<T, M, N> {
     /// Gathers the rows whose activation `a[i]` is positive.
     pub(crate) fn gather(j: &SMatrix<T, M, N>, a: &SVector<T, M>, x: &SVector<T, M>) -> Self {
         let mut rows = Self {
-            j: SMatrix::zeros(),
+            jt: SMatrix::zeros(),
             a: [T::zero(); M],
             x: [T::zero(); M],
             m: 0,
@@ -26,8 +38,9 @@ impl<T: Real, const M: usize, const N: usize> Rows<T, M, N> {
         for r in 0..M {
             if a[r] > T::zero() {
                 let k = rows.m;
-                for c in 0..N {
-                    rows.j[(k, c)] = j[(r, c)];
+                let dst = col_mut(&mut rows.jt, k);
+                for (c, d) in dst.iter_mut().enumerate() {
+                    *d = j[(r, c)];
                 }
                 rows.a[k] = a[r];
                 rows.x[k] = x[r];
@@ -42,7 +55,7 @@ impl<T: Real, const N: usize> Rows<T, N, N> {
     /// The rows `w_i e_iᵀ` of a least-priority level `min ‖diag(w) y‖²` (zero weights dropped).
     pub(crate) fn weights(w: &SVector<T, N>) -> Self {
         let mut rows = Self {
-            j: SMatrix::zeros(),
+            jt: SMatrix::zeros(),
             a: [T::zero(); N],
             x: [T::zero(); N],
             m: 0,
@@ -50,7 +63,7 @@ impl<T: Real, const N: usize> Rows<T, N, N> {
         for i in 0..N {
             if w[i] != T::zero() {
                 let k = rows.m;
-                rows.j[(k, i)] = w[i];
+                rows.jt[(i, k)] = w[i];
                 rows.a[k] = T::one();
                 rows.m += 1;
             }
@@ -59,102 +72,203 @@ impl<T: Real, const N: usize> Rows<T, N, N> {
     }
 }
 
-/// `ρ` (the velocity so far) and `Q` (what the levels above leave free), eq. (20).
+/// A level in the coordinates of `Z`: `jc` holds `Zᵀ jᵢᵀ` (column `i` for row `i`), `e` the
+/// residual `ẋ - Jρ`, and `first` tells that no direction was constrained before it
+/// (`Q = I`, so iCAT's `X#Q = X#I`).
+pub(crate) struct Coords<T, const M: usize, const N: usize> {
+    pub(crate) jc: SMatrix<T, N, M>,
+    pub(crate) a: [T; M],
+    pub(crate) e: [T; M],
+    pub(crate) m: usize,
+    pub(crate) first: bool,
+}
+
+/// `ρ` (the velocity so far) and `Q = I - Z K Zᵀ` (what the levels above leave free), eq. (20).
 pub(crate) struct State<T, const N: usize> {
     pub(crate) rho: SVector<T, N>,
-    pub(crate) q: SMatrix<T, N, N>,
-    /// `Q` is exactly the identity (no level has run yet): products with it are skipped.
-    pub(crate) q_identity: bool,
+    /// Orthonormal columns `0..d`.
+    z: SMatrix<T, N, N>,
+    /// Leading `d×d` block used.
+    k: SMatrix<T, N, N>,
+    pub(crate) d: usize,
 }
 
 impl<T: Real, const N: usize> State<T, N> {
     pub(crate) fn new() -> Self {
         Self {
             rho: SVector::zeros(),
-            q: SMatrix::identity(),
-            q_identity: true,
+            z: SMatrix::zeros(),
+            k: SMatrix::zeros(),
+            d: 0,
         }
     }
 
     pub(crate) fn reset(&mut self) {
         self.rho.fill(T::zero());
-        self.q.fill_with_identity();
-        self.q_identity = true;
+        self.d = 0;
     }
 
-    /// `X = J Q` for the leading `m` rows.
-    pub(crate) fn project<const M: usize>(&self, rows: &Rows<T, M, N>) -> SMatrix<T, M, N> {
-        if self.q_identity {
-            return rows.j;
-        }
-        let m = rows.m;
-        let mut x = SMatrix::<T, M, N>::zeros();
-        for c in 0..N {
-            let qc = self.q.column(c);
-            for k in 0..N {
-                let f = qc[k];
-                if f != T::zero() {
-                    let jk = rows.j.column(k);
-                    for i in 0..m {
-                        x[(i, c)] += jk[i] * f;
-                    }
-                }
+    /// The coordinates of `v` in `Z`, after adding to `Z` the direction of `v` outside it
+    /// (classical Gram-Schmidt, twice). `K` grows by a zero row and column with `Z`, since `Q`
+    /// is the identity on the new direction.
+    fn extend(&mut self, v: &[T]) -> Result<[T; N], Fail> {
+        let d = self.d;
+        let mut c = [T::zero(); N];
+        let mut r = [T::zero(); N];
+        r.copy_from_slice(v);
+        for _pass in 0..2 {
+            for (i, ci) in c.iter_mut().enumerate().take(d) {
+                let p = dot(col(&self.z, i), &r);
+                *ci += p;
+                axpy(&mut r, -p, col(&self.z, i));
             }
+        }
+        let nr = dot(&r, &r).sqrt();
+        let nv = dot(v, v).sqrt();
+        if !nv.finite() {
+            return Err(Fail::Overflow);
+        }
+        if d < N && nr > T::lit(NEW_DIRECTION) * nv {
+            let inv = T::one() / nr;
+            for (zi, ri) in col_mut(&mut self.z, d).iter_mut().zip(&r) {
+                *zi = *ri * inv;
+            }
+            for i in 0..=d {
+                self.k[(i, d)] = T::zero();
+                self.k[(d, i)] = T::zero();
+            }
+            c[d] = nr;
+            self.d = d + 1;
+        }
+        Ok(c)
+    }
+
+    /// The level's rows in coordinates, `Z` extended to cover them.
+    pub(crate) fn coords<const M: usize>(
+        &mut self,
+        rows: &Rows<T, M, N>,
+    ) -> Result<Coords<T, M, N>, Fail> {
+        let first = self.d == 0;
+        let mut jc = SMatrix::<T, N, M>::zeros();
+        for i in 0..rows.m {
+            let c = self.extend(col(&rows.jt, i))?;
+            col_mut(&mut jc, i).copy_from_slice(&c);
+        }
+        let mut e = rows.x;
+        for (i, ei) in e.iter_mut().enumerate().take(rows.m) {
+            *ei -= dot(col(&rows.jt, i), self.rho.as_slice());
+        }
+        Ok(Coords {
+            jc,
+            a: rows.a,
+            e,
+            m: rows.m,
+            first,
+        })
+    }
+
+    /// The least-priority level `J = c·I` in coordinates: its rows outside `span(Z)` see
+    /// `Q = I` and a zero residual (`ρ ∈ span(Z)`), so they contribute nothing; inside, it is
+    /// `J̃ = c·I_d` with residual `-c Zᵀρ`.
+    pub(crate) fn identity_coords(&self, c: T) -> Coords<T, N, N> {
+        let d = self.d;
+        let mut jc = SMatrix::<T, N, N>::zeros();
+        let mut e = [T::zero(); N];
+        for (i, ei) in e.iter_mut().enumerate().take(d) {
+            jc[(i, i)] = c;
+            *ei = -c * dot(col(&self.z, i), self.rho.as_slice());
+        }
+        Coords {
+            jc,
+            a: [T::one(); N],
+            e,
+            m: d,
+            first: false,
+        }
+    }
+
+    /// `X̃ = J̃ (I - K)`: the rows of `X = JQ` in coordinates (`x̃ᵢ = cᵢ - Kᵀcᵢ`).
+    pub(crate) fn project<const M: usize>(&self, lv: &Coords<T, M, N>) -> SMatrix<T, N, M> {
+        if lv.first {
+            return lv.jc;
+        }
+        let mut xt = lv.jc;
+        for i in 0..lv.m {
+            xt.set_column(i, &self.project_row(col(&lv.jc, i)));
+        }
+        xt
+    }
+
+    /// `c - Kᵀc`: one row of `X = JQ` in coordinates.
+    pub(crate) fn project_row(&self, c: &[T]) -> SVector<T, N> {
+        let d = self.d;
+        let mut x = SVector::<T, N>::from_column_slice(c);
+        for a in 0..d {
+            x[a] -= dot(&col(&self.k, a)[..d], &c[..d]);
         }
         x
     }
 
-    /// `ẋ - J ρ` for the leading `m` rows.
-    pub(crate) fn residual<const M: usize>(&self, rows: &Rows<T, M, N>) -> [T; M] {
-        let jr = crate::linalg::dense::rows_times(&rows.j, &self.rho, rows.m);
-        let mut e = rows.x;
-        for i in 0..rows.m {
-            e[i] -= jr[i];
+    /// `K ← K + u vᵀ` in coordinates.
+    pub(crate) fn rank_one(&mut self, u: &SVector<T, N>, v: &SVector<T, N>) {
+        let d = self.d;
+        for j in 0..d {
+            axpy(&mut col_mut(&mut self.k, j)[..d], v[j], &u.as_slice()[..d]);
         }
-        e
     }
 
-    /// `Q v`.
-    pub(crate) fn q_times(&self, v: &SVector<T, N>) -> SVector<T, N> {
-        if self.q_identity { *v } else { self.q * v }
-    }
-
-    /// `Q C` for the leading `m` columns of `c`.
-    pub(crate) fn q_times_cols<const M: usize>(
-        &self,
-        c: &SMatrix<T, N, M>,
-        m: usize,
-    ) -> SMatrix<T, N, M> {
-        if self.q_identity {
-            return *c;
-        }
-        let mut out = SMatrix::<T, N, M>::zeros();
-        for j in 0..m {
-            let cj = c.column(j);
-            let mut oj = out.column_mut(j);
-            for k in 0..N {
-                oj.axpy(cj[k], &self.q.column(k), T::one());
-            }
+    /// `(I - K) v` in coordinates.
+    pub(crate) fn i_minus_k(&self, v: &SVector<T, N>) -> SVector<T, N> {
+        let d = self.d;
+        let mut out = *v;
+        for b in 0..d {
+            axpy(&mut out.as_mut_slice()[..d], -v[b], &col(&self.k, b)[..d]);
         }
         out
     }
 
-    /// `Q ← Q - C X` for the leading `m` columns of `c` and rows of `x`.
-    pub(crate) fn subtract<const M: usize>(
-        &mut self,
+    /// `(I - K) C` for the leading `m` columns of `c`.
+    pub(crate) fn i_minus_k_cols<const M: usize>(
+        &self,
         c: &SMatrix<T, N, M>,
-        x: &SMatrix<T, M, N>,
         m: usize,
-    ) {
-        for col in 0..N {
-            let mut qc = self.q.column_mut(col);
-            for i in 0..m {
-                let f = x[(i, col)];
-                if f != T::zero() {
-                    qc.axpy(-f, &c.column(i), T::one());
-                }
+    ) -> SMatrix<T, N, M> {
+        let mut out = *c;
+        for j in 0..m {
+            let v = self.i_minus_k(&c.column(j).into_owned());
+            out.set_column(j, &v);
+        }
+        out
+    }
+
+    /// The lower triangle of `η KᵀK` (`d×d`) into `out`.
+    pub(crate) fn ktk(&self, eta: T, out: &mut SMatrix<T, N, N>) {
+        let d = self.d;
+        for b in 0..d {
+            for a in b..d {
+                out[(a, b)] = eta * dot(&col(&self.k, a)[..d], &col(&self.k, b)[..d]);
             }
         }
-        self.q_identity = false;
+    }
+
+    /// `K ← K + C X̃` (`c`: `d×m`, `xt = X̃ᵀ`: `d×m`), i.e. `Q ← Q (I - X# X)` when
+    /// `c = (I - K) X#`.
+    pub(crate) fn update<const M: usize>(&mut self, c: &SMatrix<T, N, M>, xt: &SMatrix<T, N, M>, m: usize) {
+        let d = self.d;
+        for j in 0..d {
+            let kj = &mut col_mut(&mut self.k, j)[..d];
+            for i in 0..m {
+                axpy(kj, xt[(j, i)], &col(c, i)[..d]);
+            }
+        }
+    }
+
+    /// `ρ ← ρ + Z δ`: the velocity increment of a level from its coordinates.
+    pub(crate) fn expand(&self, delta: &SVector<T, N>) -> SVector<T, N> {
+        let mut dy = SVector::<T, N>::zeros();
+        for i in 0..self.d {
+            axpy(dy.as_mut_slice(), delta[i], col(&self.z, i));
+        }
+        dy
     }
 }

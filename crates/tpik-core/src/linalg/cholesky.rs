@@ -4,32 +4,44 @@ use nalgebra::SMatrix;
 
 use crate::scalar::Real;
 
+/// Splits out columns `j < c` of a column-major `K×K` matrix: `(column j, column c)`.
+#[inline(always)]
+fn two_cols<T: Real, const K: usize>(a: &mut SMatrix<T, K, K>, j: usize, c: usize) -> (&[T], &mut [T]) {
+    let (left, right) = a.as_mut_slice().split_at_mut(c * K);
+    (&left[j * K..(j + 1) * K], &mut right[..K])
+}
+
+/// `a[j] ← a[j]·s` and `a[c][c..k] -= a[c][j]·a[j][c..k]` for every `c > j`: the
+/// right-looking update of column `j` of a Cholesky factorization.
+#[inline(always)]
+fn eliminate<T: Real, const K: usize>(a: &mut SMatrix<T, K, K>, k: usize, j: usize, d: T) {
+    let inv = T::one() / d;
+    {
+        let cj = &mut a.as_mut_slice()[j * K..(j + 1) * K];
+        cj[j] = d;
+        for v in &mut cj[j + 1..k] {
+            *v *= inv;
+        }
+    }
+    for c in j + 1..k {
+        let (lj, cc) = two_cols(a, j, c);
+        let f = lj[c];
+        for (x, l) in cc[c..k].iter_mut().zip(&lj[c..k]) {
+            *x -= *l * f;
+        }
+    }
+}
+
 /// In-place Cholesky of the leading `k×k` block of `a - shift·I` (its lower triangle is read
 /// and overwritten with `L`). Returns `false` when the block is not positive definite, which
 /// is how the engine proves that no eigenvalue lies at or below `shift`.
-pub(crate) fn factor<T: Real, const K: usize>(
-    a: &mut SMatrix<T, K, K>,
-    k: usize,
-    shift: T,
-) -> bool {
+pub(crate) fn factor<T: Real, const K: usize>(a: &mut SMatrix<T, K, K>, k: usize, shift: T) -> bool {
     for j in 0..k {
         let d = a[(j, j)] - shift;
         if !(d > T::zero()) {
             return false;
         }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        let inv = T::one() / d;
-        for i in j + 1..k {
-            a[(i, j)] *= inv;
-        }
-        for c in j + 1..k {
-            let f = a[(c, j)];
-            for i in c..k {
-                let lij = a[(i, j)];
-                a[(i, c)] -= lij * f;
-            }
-        }
+        eliminate(a, k, j, d.sqrt());
     }
     true
 }
@@ -42,23 +54,86 @@ pub(crate) fn solve<T: Real, const K: usize>(l: &SMatrix<T, K, K>, k: usize, b: 
 
 /// Solves `L y = b` in place.
 pub(crate) fn forward<T: Real, const K: usize>(l: &SMatrix<T, K, K>, k: usize, b: &mut [T; K]) {
+    let data = l.as_slice();
     for j in 0..k {
-        let y = b[j] / l[(j, j)];
+        let lj = &data[j * K..(j + 1) * K];
+        let y = b[j] / lj[j];
         b[j] = y;
-        for i in j + 1..k {
-            b[i] -= l[(i, j)] * y;
+        for (bi, li) in b[j + 1..k].iter_mut().zip(&lj[j + 1..k]) {
+            *bi -= *li * y;
         }
     }
 }
 
 /// Solves `Lᵀ x = y` in place.
 pub(crate) fn backward<T: Real, const K: usize>(l: &SMatrix<T, K, K>, k: usize, b: &mut [T; K]) {
+    let data = l.as_slice();
     for j in (0..k).rev() {
+        let lj = &data[j * K..(j + 1) * K];
         let mut s = b[j];
-        for i in j + 1..k {
-            s -= l[(i, j)] * b[i];
+        for (bi, li) in b[j + 1..k].iter().zip(&lj[j + 1..k]) {
+            s -= *li * *bi;
         }
-        b[j] = s / l[(j, j)];
+        b[j] = s / lj[j];
+    }
+}
+
+/// Writes `L⁻¹` (lower triangular) for the leading `r×r` block of the Cholesky factor `l`
+/// into `out` and returns `‖L⁻¹‖²_F = trace((LLᵀ)⁻¹)`, the sum of the inverse eigenvalues of
+/// `LLᵀ`: `t·‖L⁻¹‖²_F < 1` proves that every eigenvalue exceeds `t`.
+pub(crate) fn invert_lower<T: Real, const K: usize>(
+    l: &SMatrix<T, K, K>,
+    r: usize,
+    out: &mut SMatrix<T, K, K>,
+) -> T {
+    let data = l.as_slice();
+    let mut inv_diag = [T::zero(); K];
+    for (j, d) in inv_diag.iter_mut().enumerate().take(r) {
+        *d = T::one() / data[j * K + j];
+    }
+    let mut fro = T::zero();
+    for j in 0..r {
+        let x = &mut out.as_mut_slice()[j * K..(j + 1) * K];
+        for v in x[..j].iter_mut() {
+            *v = T::zero();
+        }
+        x[j] = T::one();
+        for v in x[j + 1..r].iter_mut() {
+            *v = T::zero();
+        }
+        for c in j..r {
+            let xc = x[c] * inv_diag[c];
+            x[c] = xc;
+            let lc = &data[c * K..(c + 1) * K];
+            for (xi, li) in x[c + 1..r].iter_mut().zip(&lc[c + 1..r]) {
+                *xi -= *li * xc;
+            }
+        }
+        for v in &x[j..r] {
+            fro += *v * *v;
+        }
+    }
+    fro
+}
+
+/// `(L⁻¹)ᵀ L⁻¹ b` in place, for `linv = L⁻¹` from [`invert_lower`].
+pub(crate) fn apply_inverse<T: Real, const K: usize>(linv: &SMatrix<T, K, K>, r: usize, b: &mut [T; K]) {
+    let data = linv.as_slice();
+    let mut y = [T::zero(); K];
+    for j in 0..r {
+        let bj = b[j];
+        let cj = &data[j * K..(j + 1) * K];
+        for (yi, li) in y[j..r].iter_mut().zip(&cj[j..r]) {
+            *yi += *li * bj;
+        }
+    }
+    for j in 0..r {
+        let cj = &data[j * K..(j + 1) * K];
+        let mut s = T::zero();
+        for (yi, li) in y[j..r].iter().zip(&cj[j..r]) {
+            s += *li * *yi;
+        }
+        b[j] = s;
     }
 }
 
@@ -92,18 +167,7 @@ pub(crate) fn pivoted<T: Real, const K: usize>(
             perm.swap(j, p);
         }
         let d = a[(j, j)].sqrt();
-        a[(j, j)] = d;
-        let inv = T::one() / d;
-        for i in j + 1..k {
-            a[(i, j)] *= inv;
-        }
-        for c in j + 1..k {
-            let f = a[(c, j)];
-            for i in c..k {
-                let lij = a[(i, j)];
-                a[(i, c)] -= lij * f;
-            }
-        }
+        eliminate(a, k, j, d);
     }
     k
 }

@@ -1,74 +1,82 @@
-//! Products of fixed-capacity matrices whose leading `m` rows (or columns) are in use.
+//! Kernels on contiguous columns of fixed-size, column-major matrices. Task rows are stored
+//! as columns (a level's `Jᵀ`, `Xᵀ`: `N×M`) so that every inner loop runs over a contiguous
+//! slice of known length and vectorizes.
 
 use nalgebra::{SMatrix, SVector};
 
 use crate::scalar::Real;
 
-/// `Xᵀ k` for the leading `m` rows of `x`: `Σᵢ kᵢ xᵢ`.
+/// Column `j` of `m` as a slice.
+#[inline(always)]
+pub(crate) fn col<T: Real, const R: usize, const C: usize>(m: &SMatrix<T, R, C>, j: usize) -> &[T] {
+    &m.as_slice()[j * R..(j + 1) * R]
+}
+
+/// Column `j` of `m` as a mutable slice.
+#[inline(always)]
+pub(crate) fn col_mut<T: Real, const R: usize, const C: usize>(
+    m: &mut SMatrix<T, R, C>,
+    j: usize,
+) -> &mut [T] {
+    &mut m.as_mut_slice()[j * R..(j + 1) * R]
+}
+
+/// `a · b`.
+#[inline(always)]
+pub(crate) fn dot<T: Real>(a: &[T], b: &[T]) -> T {
+    let mut s = T::zero();
+    for (x, y) in a.iter().zip(b) {
+        s += *x * *y;
+    }
+    s
+}
+
+/// `y += a x`.
+#[inline(always)]
+pub(crate) fn axpy<T: Real>(y: &mut [T], a: T, x: &[T]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += a * *x;
+    }
+}
+
+/// `Σᵢ kᵢ xtᵢ` over the leading `m` columns of `xt` (`Xᵀ k` for rows stored as columns).
 #[inline]
-pub(crate) fn rows_t_times<T: Real, const M: usize, const N: usize>(
-    x: &SMatrix<T, M, N>,
+pub(crate) fn combine<T: Real, const N: usize, const M: usize>(
+    xt: &SMatrix<T, N, M>,
     k: &[T; M],
     m: usize,
 ) -> SVector<T, N> {
     let mut z = SVector::<T, N>::zeros();
-    for c in 0..N {
-        let col = x.column(c);
-        let mut s = T::zero();
-        for i in 0..m {
-            s += col[i] * k[i];
-        }
-        z[c] = s;
+    for i in 0..m {
+        axpy(z.as_mut_slice(), k[i], col(xt, i));
     }
     z
 }
 
-/// `X z` for the leading `m` rows of `x`.
+/// `(xtᵢ · z)ᵢ` for the leading `m` columns (`X z`).
 #[inline]
-pub(crate) fn rows_times<T: Real, const M: usize, const N: usize>(
-    x: &SMatrix<T, M, N>,
+pub(crate) fn dots<T: Real, const N: usize, const M: usize>(
+    xt: &SMatrix<T, N, M>,
     z: &SVector<T, N>,
     m: usize,
 ) -> [T; M] {
     let mut out = [T::zero(); M];
-    for c in 0..N {
-        let zc = z[c];
-        let col = x.column(c);
-        for i in 0..m {
-            out[i] += col[i] * zc;
-        }
+    for i in 0..m {
+        out[i] = dot(col(xt, i), z.as_slice());
     }
     out
 }
 
-/// `C v` for the leading `m` columns of `c`.
+/// The lower triangle of the Gram matrix of the leading `m` columns (`X Xᵀ`).
 #[inline]
-pub(crate) fn cols_times<T: Real, const N: usize, const M: usize>(
-    c: &SMatrix<T, N, M>,
-    v: &[T; M],
-    m: usize,
-) -> SVector<T, N> {
-    let mut out = SVector::<T, N>::zeros();
-    for j in 0..m {
-        out.axpy(v[j], &c.column(j), T::one());
-    }
-    out
-}
-
-/// The lower triangle of `X Xᵀ` for the leading `m` rows of `x`.
-#[inline]
-pub(crate) fn gram_rows<T: Real, const M: usize, const N: usize>(
-    x: &SMatrix<T, M, N>,
+pub(crate) fn gram<T: Real, const N: usize, const M: usize>(
+    xt: &SMatrix<T, N, M>,
     m: usize,
 ) -> SMatrix<T, M, M> {
     let mut s = SMatrix::<T, M, M>::zeros();
-    for c in 0..N {
-        let col = x.column(c);
-        for j in 0..m {
-            let xj = col[j];
-            for i in j..m {
-                s[(i, j)] += col[i] * xj;
-            }
+    for j in 0..m {
+        for i in j..m {
+            s[(i, j)] = dot(col(xt, i), col(xt, j));
         }
     }
     s

@@ -13,7 +13,7 @@
 
 use nalgebra::SMatrix;
 
-use super::{cholesky, jacobi};
+use super::{cholesky, dense, jacobi};
 use crate::regularization::{DROP, Regularization};
 use crate::scalar::Real;
 
@@ -112,11 +112,11 @@ impl<T: Real> FactorInfo<T> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mode {
     Zero,
-    /// `f(S) = S⁻¹`, from the pivoted factor.
+    /// `f(S) = S⁻¹`, from `L⁻¹` of the pivoted factor.
     Inverse,
     /// `f(S) = L G⁻² Lᵀ` on the range of a rank-deficient `S`.
     Compressed,
-    /// `f(S) = α (α²S + (1-α)I)⁻¹`.
+    /// `f(S) = α (α²S + (1-α)I)⁻¹` (`S⁻¹` for iCAT).
     Shifted,
     /// `f(S) = V f(Λ) Vᵀ`.
     Eigen,
@@ -196,6 +196,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
             self.info.rank = 1;
             return Ok(());
         }
+        // Split off the exact null space (pivots at rounding level) by a pivoted Cholesky.
         self.l.copy_from(m);
         let tol = T::lit(64.0) * T::lit(k as f64) * T::EPSILON * max_diag;
         let r = cholesky::pivoted(&mut self.l, k, &mut self.perm, tol);
@@ -204,54 +205,68 @@ impl<T: Real, const K: usize> Factor<T, K> {
         if r == 0 {
             return Ok(());
         }
+        // Every non-zero eigenvalue above the bell? `t·trace(L₁₁⁻ᵀL₁₁⁻¹) < 1` proves it (the
+        // non-zero eigenvalues of LLᵀ are those of LᵀL ⪰ L₁₁ᵀL₁₁); failing that, a Cholesky
+        // of the shifted matrix decides exactly.
         let t = f.fast_threshold();
-        let passed = if r == k {
-            self.t.copy_from(m);
-            cholesky::factor(&mut self.t, k, t)
-        } else {
-            self.gram_of_l();
-            self.t.copy_from(&self.g);
+        let fro = cholesky::invert_lower(&self.l, r, &mut self.g);
+        let certified = t * fro < T::one() || {
+            if r == k {
+                self.t.copy_from(m);
+            } else {
+                let mut g = SMatrix::<T, K, K>::zeros();
+                self.gram_of_l(&mut g);
+                self.t = g;
+            }
             cholesky::factor(&mut self.t, r, t)
         };
-        if passed {
-            let alpha = f.alpha();
-            if alpha == T::one() {
-                if r == k {
-                    self.mode = Mode::Inverse;
-                } else {
-                    // G passed the shifted test, so it is positive definite.
-                    cholesky::factor(&mut self.g, r, T::zero());
-                    self.mode = Mode::Compressed;
-                }
-            } else {
-                let a2 = alpha * alpha;
-                let shift = T::one() - alpha;
-                for j in 0..k {
-                    for i in j..k {
-                        self.g[(i, j)] = a2 * m[(i, j)];
-                    }
-                    self.g[(j, j)] += shift;
-                }
-                if !cholesky::factor(&mut self.g, k, T::zero()) {
-                    return self.eigen(m, k, &f);
-                }
-                self.scale = alpha;
-                self.mode = Mode::Shifted;
-            }
+        if !certified {
+            return self.eigen(m, k, &f);
+        }
+        if f.alpha() != T::one() {
+            return self.shifted(m, k, &f);
+        }
+        if r == k {
+            // g holds L⁻¹
+            self.mode = Mode::Inverse;
             return Ok(());
         }
-        self.eigen(m, k, &f)
+        let mut g = SMatrix::<T, K, K>::zeros();
+        self.gram_of_l(&mut g);
+        // G ⪰ L₁₁ᵀL₁₁ ≻ 0
+        cholesky::factor(&mut g, r, T::zero());
+        self.g = g;
+        self.mode = Mode::Compressed;
+        Ok(())
     }
 
-    fn gram_of_l(&mut self) {
+    /// `f(S) = α(α²S + (1-α)I)⁻¹`: the paper's form with `α < 1`, unregularized.
+    fn shifted(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
+        let alpha = f.alpha();
+        let (a2, shift) = (alpha * alpha, T::one() - alpha);
+        for j in 0..k {
+            for i in j..k {
+                self.g[(i, j)] = a2 * m[(i, j)];
+            }
+            self.g[(j, j)] += shift;
+        }
+        if !cholesky::factor(&mut self.g, k, T::zero()) {
+            return self.eigen(m, k, f);
+        }
+        self.scale = alpha;
+        self.mode = Mode::Shifted;
+        Ok(())
+    }
+
+    /// The lower triangle of `G = LᵀL` (`r×r`) into `out`.
+    fn gram_of_l(&self, out: &mut SMatrix<T, K, K>) {
         let (k, r) = (self.k, self.r);
+        let data = self.l.as_slice();
         for b in 0..r {
             for a in b..r {
-                let mut s = T::zero();
-                for i in a..k {
-                    s += self.l[(i, a)] * self.l[(i, b)];
-                }
-                self.g[(a, b)] = s;
+                let ca = &data[a * K + a..a * K + k];
+                let cb = &data[b * K + a..b * K + k];
+                out[(a, b)] = dense::dot(ca, cb);
             }
         }
     }
@@ -292,7 +307,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
                 for i in 0..k {
                     x[i] = v[self.perm[i]];
                 }
-                cholesky::solve(&self.l, k, &mut x);
+                cholesky::apply_inverse(&self.g, k, &mut x);
                 for i in 0..k {
                     out[self.perm[i]] = x[i];
                 }
