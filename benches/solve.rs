@@ -14,7 +14,10 @@ fn solve(c: &mut Criterion) {
         ("icat", Params::icat(1e-3, 1e-4, 1.0).unwrap()),
         ("paper", Params::paper(1e-3, 1e-4).unwrap()),
     ] {
-        for (case, demo) in [("approach", Demo::<f64>::new()), ("transitional", Demo::<f64>::transitional())] {
+        for (case, demo) in [
+            ("approach", Demo::<f64>::new()),
+            ("transitional", Demo::<f64>::transitional()),
+        ] {
             let mut s = Solver::<f64, DOF>::new(params);
             g.bench_function(format!("{name}/{case}"), |b| {
                 b.iter(|| black_box(demo.solve(&mut s).unwrap()))
@@ -23,7 +26,9 @@ fn solve(c: &mut Criterion) {
     }
     let mut s = Solver::<f32, DOF>::new(Params::icat(1e-3, 1e-4, 1.0).unwrap());
     let demo = Demo::<f32>::new();
-    g.bench_function("icat-f32/approach", |b| b.iter(|| black_box(demo.solve(&mut s).unwrap())));
+    g.bench_function("icat-f32/approach", |b| {
+        b.iter(|| black_box(demo.solve(&mut s).unwrap()))
+    });
     g.finish();
 }
 

@@ -118,17 +118,16 @@ proptest! {
                 }
             }
         }
-        for ineq in [Inequality::at_most(a, b), Inequality::at_least(a, b), Inequality::between(a, g, b)] {
-            if let Ok(ineq) = ineq {
-                if let Ok(v) = ineq.activation(x) {
-                    prop_assert!((0.0..=1.0).contains(&v));
-                }
-                if let Ok(v) = ineq.reference_rate(x, g) {
-                    prop_assert!(v.is_finite());
-                }
-                if let Ok(v) = ineq.target(x) {
-                    prop_assert!(v.is_finite());
-                }
+        let windows = [Inequality::at_most(a, b), Inequality::at_least(a, b), Inequality::between(a, g, b)];
+        for ineq in windows.into_iter().flatten() {
+            if let Ok(v) = ineq.activation(x) {
+                prop_assert!((0.0..=1.0).contains(&v));
+            }
+            if let Ok(v) = ineq.reference_rate(x, g) {
+                prop_assert!(v.is_finite());
+            }
+            if let Ok(v) = ineq.target(x) {
+                prop_assert!(v.is_finite());
             }
         }
         if let Ok(v) = tpik::core::activation::equality_rate(x, a, g) {

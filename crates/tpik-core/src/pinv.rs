@@ -25,7 +25,7 @@ pub fn row<T: Real, const N: usize>(
             });
         }
     }
-    if !alpha.finite() || !(alpha >= T::zero() && alpha <= T::one()) {
+    if !(alpha.finite() && alpha >= T::zero() && alpha <= T::one()) {
         return Err(Error::InvalidParameter {
             name: "alpha",
             value: alpha.to_f64(),

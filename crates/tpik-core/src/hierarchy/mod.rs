@@ -224,10 +224,13 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             check_activations(index, activation)?;
             check_vector(index, Input::Reference, reference)?;
             let rows = Rows::gather(jacobian, activation, reference);
-            let step = s.state.coords(&rows).and_then(|lv| match s.params.algorithm {
-                Algorithm::Icat => s.icat(&lv, true),
-                Algorithm::Paper => s.paper_rows(&rows, &lv),
-            });
+            let step = s
+                .state
+                .coords(&rows)
+                .and_then(|lv| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(&lv, true),
+                    Algorithm::Paper => s.paper_rows(&rows, &lv),
+                });
             s.finish_level(index, &rows, step)
         })
     }
@@ -247,10 +250,13 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             check_vector(index, Input::Reference, reference)?;
             let a = SVector::<T, M>::repeat(alpha);
             let rows = Rows::gather(jacobian, &a, reference);
-            let step = s.state.coords(&rows).and_then(|lv| match s.params.algorithm {
-                Algorithm::Icat => s.icat(&lv, true),
-                Algorithm::Paper => s.paper_equality(&lv, alpha, true),
-            });
+            let step = s
+                .state
+                .coords(&rows)
+                .and_then(|lv| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(&lv, true),
+                    Algorithm::Paper => s.paper_equality(&lv, alpha, true),
+                });
             s.finish_level(index, &rows, step)
         })
     }
@@ -269,10 +275,21 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             } else {
                 s.state.coords(&rows)
             };
-            let step = lv.and_then(|lv| match s.params.algorithm {
-                Algorithm::Icat => s.icat(&lv, false),
-                Algorithm::Paper => s.paper_equality(&lv, T::one(), false),
-            });
+            let free = if uniform && weights[0] != T::zero() {
+                N - s.state.d
+            } else {
+                0
+            };
+            let step = lv
+                .and_then(|lv| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(&lv, false),
+                    Algorithm::Paper => s.paper_equality(&lv, T::one(), false),
+                })
+                .map(|mut step| {
+                    // the directions no level constrained are free: full rank there
+                    step.info.rank += free;
+                    step
+                });
             s.finish_level(index, &rows, step)
         });
         self.closed = true;

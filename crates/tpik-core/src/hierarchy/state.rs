@@ -84,6 +84,9 @@ pub(crate) struct Coords<T, const M: usize, const N: usize> {
 }
 
 /// `ρ` (the velocity so far) and `Q = I - Z K Zᵀ` (what the levels above leave free), eq. (20).
+///
+/// `K` is zero outside its leading `d×d` block and coordinate vectors are zero beyond `d`, so
+/// every vector operation runs over the full, compile-time length `N`.
 pub(crate) struct State<T, const N: usize> {
     pub(crate) rho: SVector<T, N>,
     /// Orthonormal columns `0..d`.
@@ -105,6 +108,7 @@ impl<T: Real, const N: usize> State<T, N> {
 
     pub(crate) fn reset(&mut self) {
         self.rho.fill(T::zero());
+        self.k.fill(T::zero());
         self.d = 0;
     }
 
@@ -133,10 +137,7 @@ impl<T: Real, const N: usize> State<T, N> {
             for (zi, ri) in col_mut(&mut self.z, d).iter_mut().zip(&r) {
                 *zi = *ri * inv;
             }
-            for i in 0..=d {
-                self.k[(i, d)] = T::zero();
-                self.k[(d, i)] = T::zero();
-            }
+
             c[d] = nr;
             self.d = d + 1;
         }
@@ -194,35 +195,36 @@ impl<T: Real, const N: usize> State<T, N> {
         }
         let mut xt = lv.jc;
         for i in 0..lv.m {
-            xt.set_column(i, &self.project_row(col(&lv.jc, i)));
+            let c = col(&lv.jc, i);
+            let x = col_mut(&mut xt, i);
+            for (a, xa) in x.iter_mut().enumerate().take(self.d) {
+                *xa -= dot(col(&self.k, a), c);
+            }
         }
         xt
     }
 
     /// `c - Kᵀc`: one row of `X = JQ` in coordinates.
     pub(crate) fn project_row(&self, c: &[T]) -> SVector<T, N> {
-        let d = self.d;
         let mut x = SVector::<T, N>::from_column_slice(c);
-        for a in 0..d {
-            x[a] -= dot(&col(&self.k, a)[..d], &c[..d]);
+        for a in 0..self.d {
+            x[a] -= dot(col(&self.k, a), c);
         }
         x
     }
 
     /// `K ← K + u vᵀ` in coordinates.
     pub(crate) fn rank_one(&mut self, u: &SVector<T, N>, v: &SVector<T, N>) {
-        let d = self.d;
-        for j in 0..d {
-            axpy(&mut col_mut(&mut self.k, j)[..d], v[j], &u.as_slice()[..d]);
+        for j in 0..self.d {
+            axpy(col_mut(&mut self.k, j), v[j], u.as_slice());
         }
     }
 
     /// `(I - K) v` in coordinates.
     pub(crate) fn i_minus_k(&self, v: &SVector<T, N>) -> SVector<T, N> {
-        let d = self.d;
         let mut out = *v;
-        for b in 0..d {
-            axpy(&mut out.as_mut_slice()[..d], -v[b], &col(&self.k, b)[..d]);
+        for b in 0..self.d {
+            axpy(out.as_mut_slice(), -v[b], col(&self.k, b));
         }
         out
     }
@@ -246,19 +248,23 @@ impl<T: Real, const N: usize> State<T, N> {
         let d = self.d;
         for b in 0..d {
             for a in b..d {
-                out[(a, b)] = eta * dot(&col(&self.k, a)[..d], &col(&self.k, b)[..d]);
+                out[(a, b)] = eta * dot(col(&self.k, a), col(&self.k, b));
             }
         }
     }
 
     /// `K ← K + C X̃` (`c`: `d×m`, `xt = X̃ᵀ`: `d×m`), i.e. `Q ← Q (I - X# X)` when
     /// `c = (I - K) X#`.
-    pub(crate) fn update<const M: usize>(&mut self, c: &SMatrix<T, N, M>, xt: &SMatrix<T, N, M>, m: usize) {
-        let d = self.d;
-        for j in 0..d {
-            let kj = &mut col_mut(&mut self.k, j)[..d];
+    pub(crate) fn update<const M: usize>(
+        &mut self,
+        c: &SMatrix<T, N, M>,
+        xt: &SMatrix<T, N, M>,
+        m: usize,
+    ) {
+        for j in 0..self.d {
+            let kj = col_mut(&mut self.k, j);
             for i in 0..m {
-                axpy(kj, xt[(j, i)], &col(c, i)[..d]);
+                axpy(kj, xt[(j, i)], col(c, i));
             }
         }
     }

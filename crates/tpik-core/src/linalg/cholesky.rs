@@ -6,7 +6,11 @@ use crate::scalar::Real;
 
 /// Splits out columns `j < c` of a column-major `K×K` matrix: `(column j, column c)`.
 #[inline(always)]
-fn two_cols<T: Real, const K: usize>(a: &mut SMatrix<T, K, K>, j: usize, c: usize) -> (&[T], &mut [T]) {
+fn two_cols<T: Real, const K: usize>(
+    a: &mut SMatrix<T, K, K>,
+    j: usize,
+    c: usize,
+) -> (&[T], &mut [T]) {
     let (left, right) = a.as_mut_slice().split_at_mut(c * K);
     (&left[j * K..(j + 1) * K], &mut right[..K])
 }
@@ -35,7 +39,11 @@ fn eliminate<T: Real, const K: usize>(a: &mut SMatrix<T, K, K>, k: usize, j: usi
 /// In-place Cholesky of the leading `k×k` block of `a - shift·I` (its lower triangle is read
 /// and overwritten with `L`). Returns `false` when the block is not positive definite, which
 /// is how the engine proves that no eigenvalue lies at or below `shift`.
-pub(crate) fn factor<T: Real, const K: usize>(a: &mut SMatrix<T, K, K>, k: usize, shift: T) -> bool {
+pub(crate) fn factor<T: Real, const K: usize>(
+    a: &mut SMatrix<T, K, K>,
+    k: usize,
+    shift: T,
+) -> bool {
     for j in 0..k {
         let d = a[(j, j)] - shift;
         if !(d > T::zero()) {
@@ -117,7 +125,11 @@ pub(crate) fn invert_lower<T: Real, const K: usize>(
 }
 
 /// `(L⁻¹)ᵀ L⁻¹ b` in place, for `linv = L⁻¹` from [`invert_lower`].
-pub(crate) fn apply_inverse<T: Real, const K: usize>(linv: &SMatrix<T, K, K>, r: usize, b: &mut [T; K]) {
+pub(crate) fn apply_inverse<T: Real, const K: usize>(
+    linv: &SMatrix<T, K, K>,
+    r: usize,
+    b: &mut [T; K],
+) {
     let data = linv.as_slice();
     let mut y = [T::zero(); K];
     for j in 0..r {

@@ -139,8 +139,6 @@ pub(crate) struct Factor<T, const K: usize> {
     l: SMatrix<T, K, K>,
     /// Cholesky of `G` or of the shifted matrix
     g: SMatrix<T, K, K>,
-    /// scratch
-    t: SMatrix<T, K, K>,
     /// eigen-function values
     w: [T; K],
     scale: T,
@@ -156,7 +154,6 @@ impl<T: Real, const K: usize> Factor<T, K> {
             perm: [0; K],
             l: SMatrix::zeros(),
             g: SMatrix::zeros(),
-            t: SMatrix::zeros(),
             w: [T::zero(); K],
             scale: T::one(),
             info: FactorInfo::none(),
@@ -211,14 +208,11 @@ impl<T: Real, const K: usize> Factor<T, K> {
         let t = f.fast_threshold();
         let fro = cholesky::invert_lower(&self.l, r, &mut self.g);
         let certified = t * fro < T::one() || {
-            if r == k {
-                self.t.copy_from(m);
-            } else {
-                let mut g = SMatrix::<T, K, K>::zeros();
-                self.gram_of_l(&mut g);
-                self.t = g;
+            let mut shifted = *m;
+            if r < k {
+                gram_of_l(&self.l, k, r, &mut shifted);
             }
-            cholesky::factor(&mut self.t, r, t)
+            cholesky::factor(&mut shifted, r, t)
         };
         if !certified {
             return self.eigen(m, k, &f);
@@ -231,11 +225,9 @@ impl<T: Real, const K: usize> Factor<T, K> {
             self.mode = Mode::Inverse;
             return Ok(());
         }
-        let mut g = SMatrix::<T, K, K>::zeros();
-        self.gram_of_l(&mut g);
+        gram_of_l(&self.l, k, r, &mut self.g);
         // G ⪰ L₁₁ᵀL₁₁ ≻ 0
-        cholesky::factor(&mut g, r, T::zero());
-        self.g = g;
+        cholesky::factor(&mut self.g, r, T::zero());
         self.mode = Mode::Compressed;
         Ok(())
     }
@@ -258,19 +250,6 @@ impl<T: Real, const K: usize> Factor<T, K> {
         Ok(())
     }
 
-    /// The lower triangle of `G = LᵀL` (`r×r`) into `out`.
-    fn gram_of_l(&self, out: &mut SMatrix<T, K, K>) {
-        let (k, r) = (self.k, self.r);
-        let data = self.l.as_slice();
-        for b in 0..r {
-            for a in b..r {
-                let ca = &data[a * K + a..a * K + k];
-                let cb = &data[b * K + a..b * K + k];
-                out[(a, b)] = dense::dot(ca, cb);
-            }
-        }
-    }
-
     fn note_eigenvalue(&mut self, f: &Spectral<T>, s: T) {
         let p = f.penalty(s);
         if p > T::zero() {
@@ -282,13 +261,13 @@ impl<T: Real, const K: usize> Factor<T, K> {
     }
 
     fn eigen(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
-        self.t.copy_from(m);
-        if !jacobi::eigen(&mut self.t, k, &mut self.l) {
+        let mut t = *m;
+        if !jacobi::eigen(&mut t, k, &mut self.l) {
             return Err(Fail::NotConverged);
         }
         self.info.eigen = true;
         for i in 0..k {
-            let s = self.t[(i, i)];
+            let s = t[(i, i)];
             self.w[i] = f.eval(s);
             self.note_eigenvalue(f, s);
         }
@@ -357,6 +336,23 @@ impl<T: Real, const K: usize> Factor<T, K> {
             }
         }
         out
+    }
+}
+
+/// The lower triangle of `G = LᵀL` (`r×r`) for the `k×r` pivoted factor `l`, into `out`.
+fn gram_of_l<T: Real, const K: usize>(
+    l: &SMatrix<T, K, K>,
+    k: usize,
+    r: usize,
+    out: &mut SMatrix<T, K, K>,
+) {
+    let data = l.as_slice();
+    for b in 0..r {
+        for a in b..r {
+            let ca = &data[a * K + a..a * K + k];
+            let cb = &data[b * K + a..b * K + k];
+            out[(a, b)] = dense::dot(ca, cb);
+        }
     }
 }
 
