@@ -4,7 +4,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::{Error, Input, Result};
-use crate::linalg::jacobi;
+use crate::linalg::eigen;
 use crate::regularization::Regularization;
 use crate::scalar::Real;
 
@@ -41,7 +41,7 @@ pub fn row<T: Real, const N: usize>(
 
 /// iCAT's regularized pseudo-inverse `P(M) = V diag(σᵢ / (σᵢ² + p(σᵢ))) Uᵀ` of a symmetric
 /// matrix (REFERENCE §1.2), singular values `σᵢ <= 1e-8` dropped, computed by a bounded
-/// Jacobi eigen-decomposition (`σᵢ = |λᵢ|`, `Uᵀ = sign(Λ) Vᵀ`).
+/// symmetric eigen-decomposition (`σᵢ = |λᵢ|`, `Uᵀ = sign(Λ) Vᵀ`).
 pub fn symmetric<T: Real, const K: usize>(
     m: &SMatrix<T, K, K>,
     reg: &Regularization<T>,
@@ -75,14 +75,14 @@ pub fn symmetric<T: Real, const K: usize>(
             }
         }
     }
-    let mut a = *m;
     let mut v = SMatrix::<T, K, K>::zeros();
-    if !jacobi::eigen(&mut a, K, &mut v) {
+    let mut lambda = [T::zero(); K];
+    if !eigen::symmetric(m, K, &mut v, &mut lambda) {
         return Err(Error::NotConverged { level: 0 });
     }
     let mut out = SMatrix::<T, K, K>::zeros();
     for c in 0..K {
-        let l = a[(c, c)];
+        let l = lambda[c];
         let g = if l >= T::zero() {
             reg.icat(l)
         } else {

@@ -5,7 +5,8 @@
 //! For a PSD `S` with pivoted Cholesky `PᵀSP = LLᵀ` of numerical rank `r`:
 //! - if every non-zero eigenvalue is above the bell's support (a Cholesky of `S - t·I`, or of
 //!   `G - t·I` with `G = LᵀL` when `r < k`, succeeds), `f(S)` is a plain or shifted inverse;
-//! - otherwise `f` is applied to the eigenvalues of a bounded Jacobi decomposition.
+//! - otherwise `f` is applied to the eigenvalues of a bounded symmetric eigen-decomposition
+//! (Householder tridiagonalization and implicit QL).
 //!
 //! Directions in the exact null space (pivots at rounding level) are dropped, which is what
 //! `f` does to them (`g(0) = 0` in iCAT) or is annihilated by the `Xᵀ` every caller applies
@@ -13,7 +14,7 @@
 
 use nalgebra::SMatrix;
 
-use super::{cholesky, dense, jacobi};
+use super::{cholesky, dense, eigen};
 use crate::regularization::{DROP, Regularization};
 use crate::scalar::Real;
 
@@ -261,15 +262,14 @@ impl<T: Real, const K: usize> Factor<T, K> {
     }
 
     fn eigen(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
-        let mut t = *m;
-        if !jacobi::eigen(&mut t, k, &mut self.l) {
+        let mut lambda = [T::zero(); K];
+        if !eigen::symmetric(m, k, &mut self.l, &mut lambda) {
             return Err(Fail::NotConverged);
         }
         self.info.eigen = true;
         for i in 0..k {
-            let s = t[(i, i)];
-            self.w[i] = f.eval(s);
-            self.note_eigenvalue(f, s);
+            self.w[i] = f.eval(lambda[i]);
+            self.note_eigenvalue(f, lambda[i]);
         }
         self.mode = Mode::Eigen;
         Ok(())
@@ -359,6 +359,7 @@ fn gram_of_l<T: Real, const K: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::jacobi;
 
     fn reference_apply<const K: usize>(
         m: &SMatrix<f64, K, K>,
