@@ -6,7 +6,7 @@
 //! - if every non-zero eigenvalue is above the bell's support (a Cholesky of `S - t·I`, or of
 //!   `G - t·I` with `G = LᵀL` when `r < k`, succeeds), `f(S)` is a plain or shifted inverse;
 //! - otherwise `f` is applied to the eigenvalues of a bounded symmetric eigen-decomposition
-//! (Householder tridiagonalization and implicit QL).
+//!   (Householder tridiagonalization and implicit QL).
 //!
 //! Directions in the exact null space (pivots at rounding level) are dropped, which is what
 //! `f` does to them (`g(0) = 0` in iCAT) or is annihilated by the `Xᵀ` every caller applies
