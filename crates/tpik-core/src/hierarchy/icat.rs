@@ -70,11 +70,17 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             dots(&xt, &xi_times(&lv.e), m)
         } else {
             let mat = &mut scratch.mat;
-            state.ktk(params.eta, mat);
-            for r in 0..m {
-                let b = col(&bt, r);
-                for j in 0..d {
-                    axpy(&mut col_mut(mat, j)[j..d], b[j], &b[j..d]);
+            if let Some(c) = lv.identity {
+                // B̃ᵀB̃ = c²(I-K)ᵀ(I-K) = c²(I - K - Kᵀ + KᵀK)
+                let c2 = c * c;
+                state.normal(c2, c2 + params.eta, mat);
+            } else {
+                state.normal(T::zero(), params.eta, mat);
+                for r in 0..m {
+                    let b = col(&bt, r);
+                    for j in 0..d {
+                        axpy(&mut col_mut(mat, j)[j..d], b[j], &b[j..d]);
+                    }
                 }
             }
             scratch.factor.compute(mat, d, spectral)?;

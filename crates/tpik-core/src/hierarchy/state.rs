@@ -81,6 +81,8 @@ pub(crate) struct Coords<T, const M: usize, const N: usize> {
     pub(crate) e: [T; M],
     pub(crate) m: usize,
     pub(crate) first: bool,
+    /// `Some(c)` when `J̃ = c·I_d` (the uniform least-priority level, activations 1).
+    pub(crate) identity: Option<T>,
 }
 
 /// `ρ` (the velocity so far) and `Q = I - Z K Zᵀ` (what the levels above leave free), eq. (20).
@@ -113,35 +115,46 @@ impl<T: Real, const N: usize> State<T, N> {
     }
 
     /// The coordinates of `v` in `Z`, after adding to `Z` the direction of `v` outside it
-    /// (classical Gram-Schmidt, twice). `K` grows by a zero row and column with `Z`, since `Q`
-    /// is the identity on the new direction.
+    /// (classical Gram-Schmidt, reorthogonalized when needed). `K`'s new row and column are
+    /// zero (it is zero outside its `d×d` block), since `Q` is the identity on the new
+    /// direction.
     fn extend(&mut self, v: &[T]) -> Result<[T; N], Fail> {
         let d = self.d;
-        let mut c = [T::zero(); N];
-        let mut r = [T::zero(); N];
-        r.copy_from_slice(v);
-        for _pass in 0..2 {
-            for (i, ci) in c.iter_mut().enumerate().take(d) {
-                let p = dot(col(&self.z, i), &r);
-                *ci += p;
-                axpy(&mut r, -p, col(&self.z, i));
-            }
-        }
-        let nr = dot(&r, &r).sqrt();
         let nv = dot(v, v).sqrt();
         if !nv.finite() {
             return Err(Fail::Overflow);
+        }
+        let mut c = [T::zero(); N];
+        let mut r = [T::zero(); N];
+        r.copy_from_slice(v);
+        let mut nr = nv;
+        if d > 0 {
+            self.orthogonalize(&mut r, &mut c);
+            nr = dot(&r, &r).sqrt();
+            // a second pass only when the first cancelled much ("twice is enough")
+            if nr < nv * T::lit(core::f64::consts::FRAC_1_SQRT_2) {
+                self.orthogonalize(&mut r, &mut c);
+                nr = dot(&r, &r).sqrt();
+            }
         }
         if d < N && nr > T::lit(NEW_DIRECTION) * nv {
             let inv = T::one() / nr;
             for (zi, ri) in col_mut(&mut self.z, d).iter_mut().zip(&r) {
                 *zi = *ri * inv;
             }
-
             c[d] = nr;
             self.d = d + 1;
         }
         Ok(c)
+    }
+
+    /// One classical Gram-Schmidt pass of `r` against `Z`, its coefficients added to `c`.
+    fn orthogonalize(&self, r: &mut [T; N], c: &mut [T; N]) {
+        for (i, ci) in c.iter_mut().enumerate().take(self.d) {
+            let p = dot(col(&self.z, i), r);
+            *ci += p;
+            axpy(r, -p, col(&self.z, i));
+        }
     }
 
     /// The level's rows in coordinates, `Z` extended to cover them.
@@ -165,6 +178,7 @@ impl<T: Real, const N: usize> State<T, N> {
             e,
             m: rows.m,
             first,
+            identity: None,
         })
     }
 
@@ -185,6 +199,7 @@ impl<T: Real, const N: usize> State<T, N> {
             e,
             m: d,
             first: false,
+            identity: Some(c),
         }
     }
 
@@ -192,6 +207,17 @@ impl<T: Real, const N: usize> State<T, N> {
     pub(crate) fn project<const M: usize>(&self, lv: &Coords<T, M, N>) -> SMatrix<T, N, M> {
         if lv.first {
             return lv.jc;
+        }
+        if let Some(c) = lv.identity {
+            // x̃ᵢ = c (eᵢ - Kᵀeᵢ): the rows of c (I - K)
+            let mut xt = SMatrix::<T, N, M>::zeros();
+            for i in 0..self.d {
+                for a in 0..self.d {
+                    xt[(a, i)] = -c * self.k[(i, a)];
+                }
+                xt[(i, i)] += c;
+            }
+            return xt;
         }
         let mut xt = lv.jc;
         for i in 0..lv.m {
@@ -243,12 +269,20 @@ impl<T: Real, const N: usize> State<T, N> {
         out
     }
 
-    /// The lower triangle of `η KᵀK` (`d×d`) into `out`.
-    pub(crate) fn ktk(&self, eta: T, out: &mut SMatrix<T, N, N>) {
+    /// The lower triangle of `u (I - K - Kᵀ) + w KᵀK` (`d×d`) into `out`: `η KᵀK` is
+    /// `η (I-Q)ᵀ(I-Q)` in coordinates, `(I-K)ᵀ(I-K)` is `QᵀQ`.
+    pub(crate) fn normal(&self, u: T, w: T, out: &mut SMatrix<T, N, N>) {
         let d = self.d;
         for b in 0..d {
             for a in b..d {
-                out[(a, b)] = eta * dot(col(&self.k, a), col(&self.k, b));
+                let mut x = w * dot(col(&self.k, a), col(&self.k, b));
+                if u != T::zero() {
+                    x -= u * (self.k[(a, b)] + self.k[(b, a)]);
+                    if a == b {
+                        x += u;
+                    }
+                }
+                out[(a, b)] = x;
             }
         }
     }
