@@ -33,10 +33,12 @@ pub struct Demo<T: Real> {
     pub least_priority: SVector<T, DOF>,
 }
 
+/// Rows `sin(fᵢ j + φᵢ)` with a frequency `fᵢ` distinct for every row of every level, so
+/// that no row lies in the span of others.
 fn dense<T: Real, const M: usize>(seed: f64) -> SMatrix<T, M, DOF> {
     SMatrix::from_fn(|i, j| {
         let (i, j) = (i as f64, j as f64);
-        T::lit((1.3 * i + 0.7 * j + 0.11 * i * j + seed).sin())
+        T::lit(((0.5 + 0.13 * i + 0.29 * seed) * j + 1.3 * i + seed).sin())
     })
 }
 

@@ -12,9 +12,10 @@ use crate::linalg::dense::{axpy, col, col_mut, dot};
 use crate::linalg::spectral::Fail;
 use crate::scalar::Real;
 
-/// Relative residual below which a row adds no new direction to `Z` (rounding level: a row
-/// in `span(Z)` leaves about `1e-16` after two Gram-Schmidt passes).
-const NEW_DIRECTION: f64 = 1e-14;
+/// Relative residual, in units of the scalar's epsilon, below which a row adds no new
+/// direction to `Z` (rounding level: a row in `span(Z)` leaves a few epsilons after two
+/// Gram-Schmidt passes; 64ε is 1.4e-14 in f64).
+const NEW_DIRECTION: f64 = 64.0;
 
 /// The rows of a level that can influence the result: those with a non-zero activation.
 /// Rows with activation 0 contribute nothing to any term of either form (`XᵀA²` and `XᵀAX`
@@ -137,7 +138,7 @@ impl<T: Real, const N: usize> State<T, N> {
                 nr = dot(&r, &r).sqrt();
             }
         }
-        if d < N && nr > T::lit(NEW_DIRECTION) * nv {
+        if d < N && nr > T::lit(NEW_DIRECTION) * T::EPSILON * nv {
             let inv = T::one() / nr;
             for (zi, ri) in col_mut(&mut self.z, d).iter_mut().zip(&r) {
                 *zi = *ri * inv;

@@ -196,7 +196,8 @@ impl<T: Real, const K: usize> Factor<T, K> {
         }
         // Split off the exact null space (pivots at rounding level) by a pivoted Cholesky.
         self.l.copy_from(m);
-        let tol = T::lit(64.0) * T::lit(k as f64) * T::EPSILON * max_diag;
+        // tight: a true null pivot left above it only costs the eigen path, never the result
+        let tol = T::lit(8.0) * T::lit(k as f64) * T::EPSILON * max_diag;
         let r = cholesky::pivoted(&mut self.l, k, &mut self.perm, tol);
         self.r = r;
         self.info.rank = r;
