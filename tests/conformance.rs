@@ -117,3 +117,40 @@ fn paper_form_matches_its_reference() {
 fn r_alpha(seed: u64) -> f64 {
     0.05 + 0.9 * ((seed * 7919) % 1000) as f64 / 1000.0
 }
+
+#[test]
+fn run_time_levels_equal_typed_levels() {
+    use nalgebra::SVector;
+    use tpik::core::LevelRows;
+    for seed in 0..100 {
+        let mut r = rng(8000 + seed);
+        let levels = random_levels(&mut r, 9, &[3, 2, 4], false);
+        for params in [
+            Params::icat(1e-3, 1e-4, 1.0).unwrap(),
+            Params::paper(1e-3, 1e-4).unwrap(),
+        ] {
+            let mut s = Solver::<f64, 9>::new(params);
+            let typed =
+                tpik_solve(&mut s, &levels, &[false, true, false], Some(&[1.0; 9])).unwrap();
+            s.reset();
+            for (k, l) in levels.iter().enumerate() {
+                let mut rows = LevelRows::<f64, 9, 8>::new();
+                for i in 0..l.a.len() {
+                    let j = SVector::<f64, 9>::from_fn(|c, _| l.j[(i, c)]);
+                    rows.push(&j, l.a[i], l.x[i]).unwrap();
+                }
+                if k == 1 {
+                    s.equality_rows(&rows, l.a[0]).unwrap();
+                } else {
+                    s.level_rows(&rows).unwrap();
+                }
+            }
+            s.least_priority(&SVector::repeat(1.0)).unwrap();
+            let run_time: Vec<f64> = s.finish().unwrap().iter().copied().collect();
+            assert_eq!(typed, run_time, "seed {seed}");
+        }
+    }
+    let mut full = LevelRows::<f64, 3, 1>::new();
+    full.push(&SVector::zeros(), 1.0, 0.0).unwrap();
+    assert!(full.push(&SVector::zeros(), 1.0, 0.0).is_err());
+}

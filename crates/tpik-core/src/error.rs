@@ -77,6 +77,11 @@ pub enum Error {
         /// The level (0-based).
         level: usize,
     },
+    /// More rows than a [`LevelRows`](crate::hierarchy::LevelRows) holds.
+    TooManyRows {
+        /// Its capacity `R`.
+        capacity: usize,
+    },
     /// More levels than the solver's report capacity `L`.
     TooManyLevels {
         /// The solver's capacity.
@@ -118,6 +123,10 @@ impl fmt::Display for Error {
             Error::LevelAfterLeastPriority { level } => write!(
                 f,
                 "level {level}: given after the least-priority level, which must be the last"
+            ),
+            Error::TooManyRows { capacity } => write!(
+                f,
+                "more rows than the level's capacity of {capacity}; raise its `R` parameter"
             ),
             Error::TooManyLevels { capacity } => write!(
                 f,

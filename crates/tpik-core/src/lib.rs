@@ -26,7 +26,7 @@ pub mod transition;
 
 pub use activation::{Bell, Inequality};
 pub use error::{Error, Input, Result};
-pub use hierarchy::{Algorithm, LevelKind, LevelReport, Params, Solver};
+pub use hierarchy::{Algorithm, LevelKind, LevelReport, LevelRows, Params, Solver};
 pub use regularization::Regularization;
 pub use scalar::Real;
 pub use transition::Actions;

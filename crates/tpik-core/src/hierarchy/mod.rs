@@ -24,12 +24,14 @@
 mod icat;
 mod paper;
 mod report;
+mod rows;
 mod saturation;
 mod state;
 
 use nalgebra::{SMatrix, SVector};
 
 pub use report::{LevelKind, LevelReport};
+pub use rows::LevelRows;
 
 use crate::error::{Error, Input, Result, finite_param};
 use crate::linalg::spectral::{Factor, FactorInfo, Fail};
@@ -261,6 +263,50 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
         })
     }
 
+    /// A level assembled at run time, with the semantics of [`level`](Self::level).
+    pub fn level_rows<const R: usize>(
+        &mut self,
+        rows: &LevelRows<T, N, R>,
+    ) -> Result<LevelReport<T>> {
+        self.run(LevelKind::Inequality, rows.len, |s, index| {
+            check_columns(index, rows)?;
+            for r in 0..rows.len {
+                check_activation(index, r, rows.a[r])?;
+            }
+            let gathered = Rows::from_level(rows, None);
+            let step = s
+                .state
+                .coords(&gathered)
+                .and_then(|lv| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(&lv, true),
+                    Algorithm::Paper => s.paper_rows(&gathered, &lv),
+                });
+            s.finish_level(index, &gathered, step)
+        })
+    }
+
+    /// A level assembled at run time, with the semantics of [`equality`](Self::equality): the
+    /// rows' own activations are ignored for `alpha`.
+    pub fn equality_rows<const R: usize>(
+        &mut self,
+        rows: &LevelRows<T, N, R>,
+        alpha: T,
+    ) -> Result<LevelReport<T>> {
+        self.run(LevelKind::Equality, rows.len, |s, index| {
+            check_columns(index, rows)?;
+            check_activation(index, 0, alpha)?;
+            let gathered = Rows::from_level(rows, Some(alpha));
+            let step = s
+                .state
+                .coords(&gathered)
+                .and_then(|lv| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(&lv, true),
+                    Algorithm::Paper => s.paper_equality(&lv, alpha, true),
+                });
+            s.finish_level(index, &gathered, step)
+        })
+    }
+
     /// The least-priority level, `min ‖diag(w) y‖²` in the freedom left (eq. 24 with
     /// `w = [0; 1]` minimizes the vehicle velocity alone; `w = 1` is iCAT's `J = I` level).
     /// It must be the last level of the solve.
@@ -397,6 +443,33 @@ fn check_matrix<T: Real, const M: usize, const N: usize>(
                     col: c,
                 });
             }
+        }
+    }
+    Ok(())
+}
+
+fn check_columns<T: Real, const N: usize, const R: usize>(
+    level: usize,
+    rows: &LevelRows<T, N, R>,
+) -> Result<()> {
+    for r in 0..rows.len {
+        for c in 0..N {
+            if !rows.jt[(c, r)].finite() {
+                return Err(Error::NonFinite {
+                    level: Some(level),
+                    input: Input::Jacobian,
+                    row: r,
+                    col: c,
+                });
+            }
+        }
+        if !rows.x[r].finite() {
+            return Err(Error::NonFinite {
+                level: Some(level),
+                input: Input::Reference,
+                row: r,
+                col: 0,
+            });
         }
     }
     Ok(())

@@ -52,6 +52,29 @@ impl<T: Real, const M: usize, const N: usize> Rows<T, M, N> {
     }
 }
 
+impl<T: Real, const M: usize, const N: usize> Rows<T, M, N> {
+    /// Gathers the active rows of a run-time level (every row at `alpha` when given).
+    pub(crate) fn from_level(level: &super::LevelRows<T, N, M>, alpha: Option<T>) -> Self {
+        let mut rows = Self {
+            jt: SMatrix::zeros(),
+            a: [T::zero(); M],
+            x: [T::zero(); M],
+            m: 0,
+        };
+        for r in 0..level.len {
+            let a = alpha.unwrap_or(level.a[r]);
+            if a > T::zero() {
+                let k = rows.m;
+                col_mut(&mut rows.jt, k).copy_from_slice(col(&level.jt, r));
+                rows.a[k] = a;
+                rows.x[k] = level.x[r];
+                rows.m += 1;
+            }
+        }
+        rows
+    }
+}
+
 impl<T: Real, const N: usize> Rows<T, N, N> {
     /// The rows `w_i e_iᵀ` of a least-priority level `min ‖diag(w) y‖²` (zero weights dropped).
     pub(crate) fn weights(w: &SVector<T, N>) -> Self {
