@@ -21,7 +21,9 @@ def main() -> None:
         sys.exit(f"no criterion estimates under {root}: run `cargo bench` first")
     width = max(len(r[0]) for r in rows)
     for name, point, lo, hi in rows:
-        print(f"{name:<{width}}  median {point / 1e3:8.2f} µs  (95% CI {lo / 1e3:.2f}-{hi / 1e3:.2f})")
+        print(
+            f"{name:<{width}}  median {point / 1e3:8.2f} µs  (95% CI {lo / 1e3:.2f}-{hi / 1e3:.2f})"
+        )
 
 
 if __name__ == "__main__":

@@ -77,6 +77,22 @@ pub enum Error {
         /// The level (0-based).
         level: usize,
     },
+    /// A fixed-capacity container is full.
+    Capacity {
+        /// What is full.
+        what: &'static str,
+        /// Its capacity.
+        capacity: usize,
+    },
+    /// A slice argument has the wrong length.
+    WrongLength {
+        /// The argument.
+        name: &'static str,
+        /// The length expected.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
     /// More rows than a [`LevelRows`](crate::hierarchy::LevelRows) holds.
     TooManyRows {
         /// Its capacity `R`.
@@ -124,6 +140,14 @@ impl fmt::Display for Error {
                 f,
                 "level {level}: given after the least-priority level, which must be the last"
             ),
+            Error::Capacity { what, capacity } => {
+                write!(f, "more {what} than the capacity of {capacity}")
+            }
+            Error::WrongLength {
+                name,
+                expected,
+                got,
+            } => write!(f, "`{name}` has {got} entries, expected {expected}"),
             Error::TooManyRows { capacity } => write!(
                 f,
                 "more rows than the level's capacity of {capacity}; raise its `R` parameter"

@@ -11,7 +11,8 @@
 //! - [`regularization`] and [`pinv`]: the regularized pseudo-inverses (eqs. 15-17 and iCAT's);
 //! - [`hierarchy`]: the priority recursion, in the paper's form or iCAT's, with saturation
 //!   and per-level diagnostics;
-//! - [`transition`]: action transitions (time ramps on levels entering or leaving an action).
+//! - [`transition`]: action transitions (time ramps on levels entering or leaving an action);
+//! - [`model`]: the vehicle-manipulator kinematic model (frames, Jacobians, manipulability).
 #![no_std]
 #![warn(missing_docs)]
 
@@ -19,6 +20,7 @@ pub mod activation;
 pub mod error;
 pub mod hierarchy;
 pub(crate) mod linalg;
+pub mod model;
 pub mod pinv;
 pub mod regularization;
 pub mod scalar;
