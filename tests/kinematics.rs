@@ -16,12 +16,20 @@ fn random_state<const N: usize, const F: usize>(
     let q = (0..model.dof())
         .map(|j| {
             let l = model.limits(j).unwrap();
-            let (lo, hi) = if l.lower.is_finite() { (l.lower, l.upper) } else { (-3.0, 3.0) };
+            let (lo, hi) = if l.lower.is_finite() {
+                (l.lower, l.upper)
+            } else {
+                (-3.0, 3.0)
+            };
             rng.random_range(lo..hi)
         })
         .collect();
     let pose = Isometry3::from_parts(
-        Translation3::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), rng.random_range(-5.0..0.0)),
+        Translation3::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..0.0),
+        ),
         UnitQuaternion::from_euler_angles(
             rng.random_range(-0.5..0.5),
             rng.random_range(-0.5..0.5),
@@ -77,8 +85,14 @@ fn check_model<const N: usize, const F: usize>(file: &str, seeds: u64) -> Names 
             for k in 0..N {
                 let (lin, ang) = fd_column(&model, &q, &pose, f, k);
                 let col = j.column(k);
-                let err = (col.fixed_rows::<3>(0) - lin).norm().max((col.fixed_rows::<3>(3) - ang).norm());
-                assert!(err < 1e-6, "{file}: frame {} column {k}: {err:e}", names.frames[f]);
+                let err = (col.fixed_rows::<3>(0) - lin)
+                    .norm()
+                    .max((col.fixed_rows::<3>(3) - ang).norm());
+                assert!(
+                    err < 1e-6,
+                    "{file}: frame {} column {k}: {err:e}",
+                    names.frames[f]
+                );
             }
         }
     }
@@ -95,7 +109,11 @@ fn jacobians_match_finite_differences_on_every_shipped_model() {
     assert_eq!(n.joints.len(), 14);
 }
 
-fn check_manipulability<const N: usize, const F: usize>(file: &str, frame: &str, rows: ManipulabilityRows) {
+fn check_manipulability<const N: usize, const F: usize>(
+    file: &str,
+    frame: &str,
+    rows: ManipulabilityRows,
+) {
     let (model, names) = urdf::load::<f64, N, F>(file).unwrap();
     let f = names.frame(frame).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -119,7 +137,12 @@ fn check_manipulability<const N: usize, const F: usize>(file: &str, frame: &str,
             fd[k] = (mu(H) - mu(-H)) / (2.0 * H);
         }
         let err = (m.gradient - fd).norm();
-        assert!(err < 1e-6 * fd.norm().max(1.0), "{file} {frame}: {err:e}\n{:?}\n{:?}", m.gradient, fd);
+        assert!(
+            err < 1e-6 * fd.norm().max(1.0),
+            "{file} {frame}: {err:e}\n{:?}\n{:?}",
+            m.gradient,
+            fd
+        );
         // the vehicle does not change the posture
         assert!(m.gradient.iter().skip(model.dof()).all(|v| *v == 0.0));
         checked += 1;
@@ -129,10 +152,34 @@ fn check_manipulability<const N: usize, const F: usize>(file: &str, frame: &str,
 
 #[test]
 fn manipulability_gradient_matches_finite_differences() {
-    check_manipulability::<13, 32>("urdf/trident.urdf", "end_effector", ManipulabilityRows::Full);
-    check_manipulability::<13, 32>("urdf/trident.urdf", "end_effector", ManipulabilityRows::Position);
-    check_manipulability::<10, 32>("urdf/g500_eca4.urdf", "end_effector", ManipulabilityRows::Position);
-    check_manipulability::<10, 32>("urdf/g500_eca4.urdf", "end_effector", ManipulabilityRows::Full);
-    check_manipulability::<20, 32>("urdf/trident_dual.urdf", "left_end_effector", ManipulabilityRows::Full);
-    check_manipulability::<20, 32>("urdf/trident_dual.urdf", "right_end_effector", ManipulabilityRows::Full);
+    check_manipulability::<13, 32>(
+        "urdf/trident.urdf",
+        "end_effector",
+        ManipulabilityRows::Full,
+    );
+    check_manipulability::<13, 32>(
+        "urdf/trident.urdf",
+        "end_effector",
+        ManipulabilityRows::Position,
+    );
+    check_manipulability::<10, 32>(
+        "urdf/g500_eca4.urdf",
+        "end_effector",
+        ManipulabilityRows::Position,
+    );
+    check_manipulability::<10, 32>(
+        "urdf/g500_eca4.urdf",
+        "end_effector",
+        ManipulabilityRows::Full,
+    );
+    check_manipulability::<20, 32>(
+        "urdf/trident_dual.urdf",
+        "left_end_effector",
+        ManipulabilityRows::Full,
+    );
+    check_manipulability::<20, 32>(
+        "urdf/trident_dual.urdf",
+        "right_end_effector",
+        ManipulabilityRows::Full,
+    );
 }

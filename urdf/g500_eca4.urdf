@@ -20,13 +20,13 @@
   <joint name="camera_mount" type="fixed">
     <parent link="vehicle"/>
     <child link="camera"/>
-    <origin xyz="0.6 0 -0.45" rpy="0 2.61799 0"/>
+    <origin xyz="0.6 0 -0.45" rpy="0 2.61799387799 0"/>
   </joint>
   <link name="base"/>
   <joint name="mount" type="fixed">
     <parent link="vehicle"/>
     <child link="base"/>
-    <origin xyz="0.74 0.011 -0.3856" rpy="3.14159 0 0"/>
+    <origin xyz="0.74 0.011 -0.3856" rpy="3.14159265359 0 0"/>
   </joint>
   <link name="slew">
     <inertial>
@@ -98,7 +98,7 @@
     <inertial>
       <origin xyz="0 0 0.04" rpy="0 0 0"/>
       <mass value="2"/>
-      <inertia ixx="0.00186667" ixy="0" ixz="0" iyy="0.00186667" iyz="0" izz="0.0016"/>
+      <inertia ixx="0.00186666666667" ixy="0" ixz="0" iyy="0.00186666666667" iyz="0" izz="0.0016"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.04" rpy="0 0 0"/>

@@ -66,7 +66,7 @@ def cylinder_inertia(m: float, r: float, length: float) -> tuple[float, float, f
 
 
 def fmt(v: float) -> str:
-    return f"{v:.6g}"
+    return f"{v:.12g}"
 
 
 def vec(v: tuple[float, ...]) -> str:

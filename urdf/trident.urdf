@@ -20,19 +20,19 @@
   <joint name="camera_mount" type="fixed">
     <parent link="vehicle"/>
     <child link="camera"/>
-    <origin xyz="0.6 0 -0.45" rpy="0 2.61799 0"/>
+    <origin xyz="0.6 0 -0.45" rpy="0 2.61799387799 0"/>
   </joint>
   <link name="base"/>
   <joint name="mount" type="fixed">
     <parent link="vehicle"/>
     <child link="base"/>
-    <origin xyz="0.74 0.011 -0.3856" rpy="3.14159 0 0"/>
+    <origin xyz="0.74 0.011 -0.3856" rpy="3.14159265359 0 0"/>
   </joint>
   <link name="shoulder">
     <inertial>
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
       <mass value="7"/>
-      <inertia ixx="0.0170333" ixy="0" ixz="0" iyy="0.0170333" iyz="0" izz="0.0224"/>
+      <inertia ixx="0.0170333333333" ixy="0" ixz="0" iyy="0.0170333333333" iyz="0" izz="0.0224"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.05" rpy="0 0 0"/>
@@ -76,7 +76,7 @@
     <inertial>
       <origin xyz="0 0 0.1" rpy="0 0 0"/>
       <mass value="5"/>
-      <inertia ixx="0.0227917" ixy="0" ixz="0" iyy="0.0227917" iyz="0" izz="0.01225"/>
+      <inertia ixx="0.0227916666667" ixy="0" ixz="0" iyy="0.0227916666667" iyz="0" izz="0.01225"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.1" rpy="0 0 0"/>
@@ -142,7 +142,7 @@
     <inertial>
       <origin xyz="0 0 0.04" rpy="0 0 0"/>
       <mass value="2.5"/>
-      <inertia ixx="0.00289583" ixy="0" ixz="0" iyy="0.00289583" iyz="0" izz="0.003125"/>
+      <inertia ixx="0.00289583333333" ixy="0" ixz="0" iyy="0.00289583333333" iyz="0" izz="0.003125"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.04" rpy="0 0 0"/>

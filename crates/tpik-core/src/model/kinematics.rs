@@ -47,7 +47,12 @@ impl<T: Real, const N: usize, const F: usize> Kinematics<T, N, F> {
 
     /// Forward kinematics of every frame for joint positions `q` (`N - 6` of them) and the
     /// vehicle pose in the world.
-    pub fn update(&mut self, model: &Model<T, N, F>, q: &[T], vehicle: &Isometry3<T>) -> Result<()> {
+    pub fn update(
+        &mut self,
+        model: &Model<T, N, F>,
+        q: &[T],
+        vehicle: &Isometry3<T>,
+    ) -> Result<()> {
         if q.len() != N - 6 {
             return Err(Error::WrongLength {
                 name: "q",
@@ -106,12 +111,26 @@ impl<T: Real, const N: usize, const F: usize> Kinematics<T, N, F> {
     }
 
     /// The world axis and origin of the joint moving frame `f`.
-    pub(crate) fn joint_axis(&self, model: &Model<T, N, F>, f: usize) -> Option<(Vector3<T>, Vector3<T>, bool, usize)> {
+    pub(crate) fn joint_axis(
+        &self,
+        model: &Model<T, N, F>,
+        f: usize,
+    ) -> Option<(Vector3<T>, Vector3<T>, bool, usize)> {
         let pose = &self.poses[f];
         match model.frames[f].joint {
             Joint::Fixed => None,
-            Joint::Revolute { axis, index } => Some((pose.rotation * axis.into_inner(), pose.translation.vector, true, index)),
-            Joint::Prismatic { axis, index } => Some((pose.rotation * axis.into_inner(), pose.translation.vector, false, index)),
+            Joint::Revolute { axis, index } => Some((
+                pose.rotation * axis.into_inner(),
+                pose.translation.vector,
+                true,
+                index,
+            )),
+            Joint::Prismatic { axis, index } => Some((
+                pose.rotation * axis.into_inner(),
+                pose.translation.vector,
+                false,
+                index,
+            )),
         }
     }
 
@@ -145,7 +164,8 @@ impl<T: Real, const N: usize, const F: usize> Kinematics<T, N, F> {
         let r = p - self.poses[0].translation.vector;
         let v0 = N - 6;
         j.fixed_view_mut::<3, 3>(0, v0).copy_from(&rv);
-        j.fixed_view_mut::<3, 3>(0, v0 + 3).copy_from(&(-skew(&r) * rv));
+        j.fixed_view_mut::<3, 3>(0, v0 + 3)
+            .copy_from(&(-skew(&r) * rv));
         j.fixed_view_mut::<3, 3>(3, v0 + 3).copy_from(&rv);
         Ok(j)
     }

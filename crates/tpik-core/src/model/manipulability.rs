@@ -158,7 +158,12 @@ impl<T: Real, const N: usize, const F: usize> Kinematics<T, N, F> {
 }
 
 /// The Jacobian column of a joint for a point `p`: revolute `[a × (p - o); a]`, prismatic `[a; 0]`.
-fn column<T: Real>(a: Vector3<T>, o: Vector3<T>, revolute: bool, p: Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+fn column<T: Real>(
+    a: Vector3<T>,
+    o: Vector3<T>,
+    revolute: bool,
+    p: Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
     if revolute {
         (a.cross(&(p - o)), a)
     } else {

@@ -66,6 +66,33 @@ impl Names {
     }
 }
 
+/// The number of actuated (revolute, continuous, prismatic) joints of a URDF file: the
+/// model's `N - 6`, for callers that choose `N` at run time.
+pub fn actuated_joints(path: impl AsRef<Path>) -> Result<usize, UrdfError> {
+    let path = path.as_ref();
+    let file = path.display().to_string();
+    let fail = |element: &str, message: String| UrdfError {
+        file: file.clone(),
+        element: element.into(),
+        field: String::new(),
+        message,
+    };
+    let xml = std::fs::read_to_string(path).map_err(|e| fail("file", e.to_string()))?;
+    let robot = urdf_rs::read_from_string(&xml).map_err(|e| fail("robot", e.to_string()))?;
+    Ok(robot
+        .joints
+        .iter()
+        .filter(|j| {
+            matches!(
+                j.joint_type,
+                urdf_rs::JointType::Revolute
+                    | urdf_rs::JointType::Continuous
+                    | urdf_rs::JointType::Prismatic
+            )
+        })
+        .count())
+}
+
 /// Reads and checks a URDF file.
 pub fn load<T: Real, const N: usize, const F: usize>(
     path: impl AsRef<Path>,
@@ -92,11 +119,23 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         field: field.into(),
         message,
     };
-    let robot = urdf_rs::read_from_string(xml).map_err(|e| err("robot".into(), "", e.to_string()))?;
+    check_joint_types(xml).map_err(|(name, kind)| {
+        err(
+            format!("joint \"{name}\""),
+            "type",
+            format!("unknown joint type \"{kind}\" (URDF has revolute, continuous, prismatic, fixed, floating, planar)"),
+        )
+    })?;
+    let robot =
+        urdf_rs::read_from_string(xml).map_err(|e| err("robot".into(), "", e.to_string()))?;
     let mut links: HashMap<&str, usize> = HashMap::new();
     for (i, link) in robot.links.iter().enumerate() {
         if links.insert(link.name.as_str(), i).is_some() {
-            return Err(err(format!("link \"{}\"", link.name), "name", "defined twice".into()));
+            return Err(err(
+                format!("link \"{}\"", link.name),
+                "name",
+                "defined twice".into(),
+            ));
         }
     }
     let mut parent_joint: Vec<Option<usize>> = std::vec![None; robot.links.len()];
@@ -108,10 +147,18 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
             return Err(err(element, "name", "defined twice".into()));
         }
         let parent = *links.get(joint.parent.link.as_str()).ok_or_else(|| {
-            err(element.clone(), "parent", format!("link \"{}\" is not defined", joint.parent.link))
+            err(
+                element.clone(),
+                "parent",
+                format!("link \"{}\" is not defined", joint.parent.link),
+            )
         })?;
         let child = *links.get(joint.child.link.as_str()).ok_or_else(|| {
-            err(element.clone(), "child", format!("link \"{}\" is not defined", joint.child.link))
+            err(
+                element.clone(),
+                "child",
+                format!("link \"{}\" is not defined", joint.child.link),
+            )
         })?;
         if let Some(other) = parent_joint[child] {
             return Err(err(
@@ -126,14 +173,17 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         parent_joint[child] = Some(ji);
         children[parent].push(ji);
     }
-    let roots: Vec<usize> = (0..robot.links.len()).filter(|&i| parent_joint[i].is_none()).collect();
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
     let root = match roots.as_slice() {
         [r] => *r,
         [] => {
             return Err(err(
                 "robot".into(),
                 "joint",
-                "every link has a parent: the joints form a cycle (no root link for the vehicle)".into(),
+                "every link has a parent: the joints form a cycle (no root link for the vehicle)"
+                    .into(),
             ));
         }
         many => {
@@ -141,7 +191,9 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
             return Err(err(
                 "robot".into(),
                 "link",
-                format!("links {names:?} have no parent: the model must be one tree rooted at the vehicle"),
+                format!(
+                    "links {names:?} have no parent: the model must be one tree rooted at the vehicle"
+                ),
             ));
         }
     };
@@ -158,7 +210,9 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         .filter(|j| {
             matches!(
                 j.joint_type,
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic
+                urdf_rs::JointType::Revolute
+                    | urdf_rs::JointType::Continuous
+                    | urdf_rs::JointType::Prismatic
             )
         })
         .count();
@@ -176,7 +230,10 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         return Err(err(
             format!("robot \"{}\"", robot.name),
             "link",
-            format!("{} links, more than the model's {F} frames", robot.links.len()),
+            format!(
+                "{} links, more than the model's {F} frames",
+                robot.links.len()
+            ),
         ));
     }
 
@@ -188,7 +245,9 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
             let joint = &robot.joints[ji];
             let element = format!("joint \"{}\"", joint.name);
             let kind = match &joint.joint_type {
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointKind::Revolute,
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    JointKind::Revolute
+                }
                 urdf_rs::JointType::Prismatic => JointKind::Prismatic,
                 urdf_rs::JointType::Fixed => JointKind::Fixed,
                 other => {
@@ -201,8 +260,10 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
                     ));
                 }
             };
-            let xyz = finite3(&joint.origin.xyz.0).ok_or_else(|| err(element.clone(), "origin.xyz", "not a finite vector".into()))?;
-            let rpy = finite3(&joint.origin.rpy.0).ok_or_else(|| err(element.clone(), "origin.rpy", "not a finite vector".into()))?;
+            let xyz = finite3(&joint.origin.xyz.0)
+                .ok_or_else(|| err(element.clone(), "origin.xyz", "not a finite vector".into()))?;
+            let rpy = finite3(&joint.origin.rpy.0)
+                .ok_or_else(|| err(element.clone(), "origin.rpy", "not a finite vector".into()))?;
             let origin = Isometry3::from_parts(
                 Translation3::new(T::lit(xyz[0]), T::lit(xyz[1]), T::lit(xyz[2])),
                 UnitQuaternion::from_euler_angles(T::lit(rpy[0]), T::lit(rpy[1]), T::lit(rpy[2])),
@@ -214,24 +275,42 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
                 velocity: T::one() / T::zero(),
             };
             if kind != JointKind::Fixed {
-                let a = finite3(&joint.axis.xyz.0).ok_or_else(|| err(element.clone(), "axis.xyz", "not a finite vector".into()))?;
+                let a = finite3(&joint.axis.xyz.0).ok_or_else(|| {
+                    err(element.clone(), "axis.xyz", "not a finite vector".into())
+                })?;
                 if a.iter().all(|v| *v == 0.0) {
-                    return Err(err(element, "axis.xyz", "the zero vector is not an axis".into()));
+                    return Err(err(
+                        element,
+                        "axis.xyz",
+                        "the zero vector is not an axis".into(),
+                    ));
                 }
                 axis = Vector3::new(T::lit(a[0]), T::lit(a[1]), T::lit(a[2]));
                 let l = &joint.limit;
                 if !(l.velocity.is_finite() && l.velocity >= 0.0) {
-                    return Err(err(element, "limit.velocity", format!("{} is not a finite, non-negative speed", l.velocity)));
+                    return Err(err(
+                        element,
+                        "limit.velocity",
+                        format!("{} is not a finite, non-negative speed", l.velocity),
+                    ));
                 }
                 if l.velocity > 0.0 {
                     limits.velocity = T::lit(l.velocity);
                 }
                 if joint.joint_type != urdf_rs::JointType::Continuous {
                     if !(l.lower.is_finite() && l.upper.is_finite()) {
-                        return Err(err(element, "limit", "lower and upper must be finite".into()));
+                        return Err(err(
+                            element,
+                            "limit",
+                            "lower and upper must be finite".into(),
+                        ));
                     }
                     if l.lower > l.upper {
-                        return Err(err(element, "limit", format!("lower {} is above upper {}", l.lower, l.upper)));
+                        return Err(err(
+                            element,
+                            "limit",
+                            format!("lower {} is above upper {}", l.lower, l.upper),
+                        ));
                     }
                     limits.lower = T::lit(l.lower);
                     limits.upper = T::lit(l.upper);
@@ -257,11 +336,49 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         return Err(err(
             "robot".into(),
             "joint",
-            format!("links {lost:?} are not reachable from the root link: their joints form a cycle"),
+            format!(
+                "links {lost:?} are not reachable from the root link: their joints form a cycle"
+            ),
         ));
     }
-    model.complete().map_err(|e| err("robot".into(), "joint", e.to_string()))?;
+    model
+        .complete()
+        .map_err(|e| err("robot".into(), "joint", e.to_string()))?;
     Ok((model, names))
+}
+
+/// Finds a `<joint>` whose `type` attribute URDF does not define, before the XML parser
+/// reports it without saying which joint: `(name, type)`.
+fn check_joint_types(xml: &str) -> Result<(), (String, String)> {
+    const KNOWN: [&str; 7] = [
+        "revolute",
+        "continuous",
+        "prismatic",
+        "fixed",
+        "floating",
+        "planar",
+        "spherical",
+    ];
+    let attr = |tag: &str, key: &str| -> Option<String> {
+        let start = tag.find(&format!("{key}=\""))? + key.len() + 2;
+        let end = tag[start..].find('"')?;
+        Some(tag[start..start + end].to_string())
+    };
+    let mut rest = xml;
+    while let Some(i) = rest.find("<joint") {
+        let after = &rest[i + 6..];
+        rest = after;
+        if !after.starts_with(char::is_whitespace) {
+            continue;
+        }
+        let tag = &after[..after.find('>').unwrap_or(after.len())];
+        if let Some(kind) = attr(tag, " type").or_else(|| attr(tag, "\ttype"))
+            && !KNOWN.contains(&kind.as_str())
+        {
+            return Err((attr(tag, "name").unwrap_or_default(), kind));
+        }
+    }
+    Ok(())
 }
 
 fn finite3(v: &[f64; 3]) -> Option<[f64; 3]> {
