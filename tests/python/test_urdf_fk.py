@@ -47,7 +47,9 @@ def test_forward_kinematics_agrees_with_yourdfpy(model: str) -> None:
         q = []
         for name in joints:
             lim = robot.joint_map[name].limit
-            lo, hi = (lim.lower, lim.upper) if lim is not None and lim.lower is not None else (-3, 3)
+            lo, hi = (
+                (lim.lower, lim.upper) if lim is not None and lim.lower is not None else (-3, 3)
+            )
             if robot.joint_map[name].type == "continuous":
                 lo, hi = -3.0, 3.0
             q.append(rng.uniform(lo, hi))
