@@ -12,7 +12,8 @@
 //! - [`hierarchy`]: the priority recursion, in the paper's form or iCAT's, with saturation
 //!   and per-level diagnostics;
 //! - [`transition`]: action transitions (time ramps on levels entering or leaving an action);
-//! - [`model`]: the vehicle-manipulator kinematic model (frames, Jacobians, manipulability).
+//! - [`model`]: the vehicle-manipulator kinematic model (frames, Jacobians, manipulability);
+//! - [`tasks`]: the task library (section 3.1 and generic objectives).
 #![no_std]
 #![warn(missing_docs)]
 
@@ -24,6 +25,7 @@ pub mod model;
 pub mod pinv;
 pub mod regularization;
 pub mod scalar;
+pub mod tasks;
 pub mod transition;
 
 pub use activation::{Bell, Inequality};
