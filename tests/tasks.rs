@@ -107,7 +107,11 @@ fn scalar_task_rows_are_the_derivatives_of_their_variables() {
             -5.0,
         );
         for (name, task) in &tasks {
-            let (_, row) = eval(task.as_ref(), &model, &q, &pose, &object);
+            let (value, mut row) = eval(task.as_ref(), &model, &q, &pose, &object);
+            if *name == "manipulability" {
+                // written for ln μ: back to μ̇
+                row.iter_mut().for_each(|r| *r *= value);
+            }
             for k in 0..N {
                 let (qp, pp) = perturbed(&q, &pose, k, H);
                 let (qm, pm) = perturbed(&q, &pose, k, -H);

@@ -13,11 +13,15 @@
 //!   and per-level diagnostics;
 //! - [`transition`]: action transitions (time ramps on levels entering or leaving an action);
 //! - [`model`]: the vehicle-manipulator kinematic model (frames, Jacobians, manipulability);
-//! - [`tasks`]: the task library (section 3.1 and generic objectives).
+//! - [`tasks`]: the task library (section 3.1 and generic objectives);
+//! - [`controller`]: the kinematic control layer: a stack of tasks solved from the state.
 #![no_std]
 #![warn(missing_docs)]
 
 pub mod activation;
+#[cfg(feature = "config")]
+pub mod config;
+pub mod controller;
 pub mod error;
 pub mod hierarchy;
 pub(crate) mod linalg;
@@ -29,6 +33,7 @@ pub mod tasks;
 pub mod transition;
 
 pub use activation::{Bell, Inequality};
+pub use controller::{Controller, Input as ControlInput, Output as ControlOutput};
 pub use error::{Error, Input, Result};
 pub use hierarchy::{Algorithm, LevelKind, LevelReport, LevelRows, Params, Solver};
 pub use regularization::Regularization;

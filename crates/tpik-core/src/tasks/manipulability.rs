@@ -7,7 +7,10 @@ use crate::model::{ManipulabilityRows, Model};
 use crate::scalar::Real;
 
 /// Keeps the arm away from singular postures: `μ` of the chain to `frame` above `min`,
-/// active within `band` above it. Its row is `∂μ/∂q` (the vehicle does not change `μ`).
+/// active within `band` above it. The activation and the reference rate (eq. 10) are those of
+/// `μ`; the row is written for `ln μ`, i.e. `∂μ/∂q` and the reference both divided by `μ`:
+/// the same constraint, but `∂μ/∂q` vanishes with `μ` and would otherwise sit inside the
+/// regularization's bell exactly where the task is needed (the vehicle does not change `μ`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ManipulabilityTask<T: Real> {
     frame: usize,
@@ -49,11 +52,12 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for ManipulabilityTa
             .kinematics
             .manipulability(ctx.model, self.frame, self.rows)?;
         let a = self.window.activation(m.value)?;
-        out.push(
-            &m.gradient,
-            a,
-            self.window.reference_rate(m.value, self.gain)?,
-        )?;
+        let rate = self.window.reference_rate(m.value, self.gain)?;
+        if m.value > T::lit(1e-9) {
+            out.push(&(m.gradient / m.value), a, rate / m.value)?;
+        } else {
+            out.push(&m.gradient, a, T::zero())?;
+        }
         Ok(TaskState {
             value: m.value,
             activation: a,

@@ -1,0 +1,337 @@
+//! The kinematic control layer (the paper's KCL, section 3.5): a stack of tasks updated from
+//! the measured state, solved into the velocity reference `y = [q̇; v]`.
+//!
+//! With the measured vehicle velocity given, the controller applies the arm-vehicle
+//! coordination of the TRIDENT system (Casalino et al. 2012): the vehicle part of the first
+//! solution is the reference for the vehicle's dynamic control; the stack is then solved
+//! again for the arm alone, the vehicle velocity taken as measured (its columns moved to the
+//! reference side), so that the arm compensates what the vehicle fails to track.
+
+use nalgebra::{Isometry3, SVector, Vector6};
+
+use crate::error::{Error, Result};
+use crate::hierarchy::{LevelReport, LevelRows, Params, Solver};
+use crate::model::{Kinematics, Model};
+use crate::scalar::Real;
+use crate::tasks::{AnyTask, Context, Task, TaskState};
+use crate::transition::Actions;
+
+/// The largest number of tasks a controller holds.
+pub const MAX_TASKS: usize = 32;
+/// The largest number of actions (sets of levels) a controller switches between.
+pub const MAX_ACTIONS: usize = 8;
+
+/// The measured state the controller reads.
+#[derive(Clone, Copy, Debug)]
+pub struct Input<'a, T: Real> {
+    /// Arm joint positions, in the model's joint order.
+    pub q: &'a [T],
+    /// The vehicle's pose in the world.
+    pub vehicle: Isometry3<T>,
+    /// The object's pose as last perceived.
+    pub object: Isometry3<T>,
+    /// The measured vehicle velocity (its frame, linear then angular): enables the
+    /// arm-vehicle coordination.
+    pub vehicle_velocity: Option<Vector6<T>>,
+    /// Time in seconds (drives action transitions).
+    pub time: T,
+}
+
+/// What one step produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output<T: Real, const N: usize> {
+    /// The velocity reference: arm joint rates then vehicle velocity.
+    pub y: SVector<T, N>,
+    /// The vehicle velocity the dynamic control layer is asked to track (`y`'s vehicle part
+    /// of the first solve).
+    pub vehicle_reference: Vector6<T>,
+    /// Whether the arm part was recomputed with the measured vehicle velocity.
+    pub coordinated: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct LevelSpec {
+    equality: bool,
+}
+
+/// The controller for `N - 6` arm joints, `F` frames, up to `L` levels of up to `R` rows.
+pub struct Controller<T: Real, const N: usize, const F: usize, const L: usize = 12, const R: usize = 16> {
+    model: Model<T, N, F>,
+    kinematics: Kinematics<T, N, F>,
+    levels: [LevelSpec; L],
+    level_count: usize,
+    tasks: [Option<(AnyTask<T, N>, usize)>; MAX_TASKS],
+    task_count: usize,
+    states: [TaskState<T>; MAX_TASKS],
+    rows: [LevelRows<T, N, R>; L],
+    weights: SVector<T, N>,
+    solver: Solver<T, N, 16>,
+    actions: Option<Actions<T, MAX_ACTIONS>>,
+    output: Output<T, N>,
+}
+
+impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize> Controller<T, N, F, L, R> {
+    /// A controller with no levels, minimizing `‖v‖` last (eq. 24).
+    pub fn new(model: Model<T, N, F>, params: Params<T>) -> Result<Self> {
+        model.complete()?;
+        if L + 1 > 16 {
+            return Err(Error::Capacity {
+                what: "levels (the solver records 16, the least-priority one included)",
+                capacity: 15,
+            });
+        }
+        let mut weights = SVector::<T, N>::zeros();
+        for i in N - 6..N {
+            weights[i] = T::one();
+        }
+        let idle = TaskState {
+            value: T::zero(),
+            activation: T::zero(),
+        };
+        Ok(Self {
+            model,
+            kinematics: Kinematics::new(),
+            levels: [LevelSpec { equality: false }; L],
+            level_count: 0,
+            tasks: [None; MAX_TASKS],
+            task_count: 0,
+            states: [idle; MAX_TASKS],
+            rows: core::array::from_fn(|_| LevelRows::new()),
+            weights,
+            solver: Solver::new(params),
+            actions: None,
+            output: Output {
+                y: SVector::zeros(),
+                vehicle_reference: Vector6::zeros(),
+                coordinated: false,
+            },
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model<T, N, F> {
+        &self.model
+    }
+
+    /// The kinematics of the last step.
+    pub fn kinematics(&self) -> &Kinematics<T, N, F> {
+        &self.kinematics
+    }
+
+    /// Adds a level below the others (an equality level solves its rows with one activation,
+    /// eq. 22) and returns its index.
+    pub fn add_level(&mut self, equality: bool) -> Result<usize> {
+        if self.level_count >= L {
+            return Err(Error::Capacity {
+                what: "levels",
+                capacity: L,
+            });
+        }
+        self.levels[self.level_count] = LevelSpec { equality };
+        self.level_count += 1;
+        Ok(self.level_count - 1)
+    }
+
+    /// Adds a task to a level and returns its index.
+    pub fn add_task(&mut self, level: usize, task: AnyTask<T, N>) -> Result<usize> {
+        if level >= self.level_count {
+            return Err(Error::InvalidParameter {
+                name: "level",
+                value: level as f64,
+                expected: "a level added before",
+            });
+        }
+        if self.task_count >= MAX_TASKS {
+            return Err(Error::Capacity {
+                what: "tasks",
+                capacity: MAX_TASKS,
+            });
+        }
+        let rows: usize = self.tasks[..self.task_count]
+            .iter()
+            .flatten()
+            .filter(|(_, l)| *l == level)
+            .map(|(t, _)| Task::<T, N, F>::rows(t))
+            .sum::<usize>()
+            + Task::<T, N, F>::rows(&task);
+        if rows > R {
+            return Err(Error::Capacity {
+                what: "rows in one level",
+                capacity: R,
+            });
+        }
+        self.tasks[self.task_count] = Some((task, level));
+        self.task_count += 1;
+        Ok(self.task_count - 1)
+    }
+
+    /// Task `i`, to change its goal between steps.
+    pub fn task_mut(&mut self, i: usize) -> Option<&mut AnyTask<T, N>> {
+        self.tasks.get_mut(i)?.as_mut().map(|(t, _)| t)
+    }
+
+    /// The number of tasks.
+    pub fn task_count(&self) -> usize {
+        self.task_count
+    }
+
+    /// Task `i`'s level.
+    pub fn task_level(&self, i: usize) -> Option<usize> {
+        self.tasks.get(i)?.as_ref().map(|(_, l)| *l)
+    }
+
+    /// What task `i` reported at the last step.
+    pub fn task_state(&self, i: usize) -> Option<&TaskState<T>> {
+        (i < self.task_count).then(|| &self.states[i])
+    }
+
+    /// The weights of the least-priority level, `min ‖diag(w) y‖²` (default: the vehicle
+    /// velocities only, eq. 24).
+    pub fn set_least_priority(&mut self, weights: SVector<T, N>) {
+        self.weights = weights;
+    }
+
+    /// Per-component bounds on `y` (see [`Solver::set_bounds`]).
+    pub fn set_bounds(&mut self, lower: &SVector<T, N>, upper: &SVector<T, N>, floor: T) -> Result<()> {
+        self.solver.set_bounds(lower, upper, floor)
+    }
+
+    /// Actions: sets of levels (bit masks, see [`crate::transition::levels`]) the mission
+    /// switches between with smooth transitions over `duration` seconds. Until one is set,
+    /// every level is active.
+    pub fn set_actions(&mut self, members: [u64; MAX_ACTIONS], duration: T) -> Result<()> {
+        self.actions = Some(Actions::new(members, duration)?);
+        Ok(())
+    }
+
+    /// Switches to action `action` at time `now`.
+    pub fn set_action(&mut self, action: usize, now: T) -> Result<()> {
+        match self.actions.as_mut() {
+            Some(a) => a.set(action, now, true),
+            None => Err(Error::InvalidParameter {
+                name: "action",
+                value: action as f64,
+                expected: "actions defined with set_actions first",
+            }),
+        }
+    }
+
+    /// The solver's reports of the last solve.
+    pub fn reports(&self) -> &[LevelReport<T>] {
+        self.solver.reports()
+    }
+
+    /// One control step: every task updated from `input`, the stack solved.
+    pub fn step(&mut self, input: &Input<'_, T>) -> Result<&Output<T, N>> {
+        self.kinematics.update(&self.model, input.q, &input.vehicle)?;
+        for (k, v) in input.object.translation.vector.iter().chain(input.object.rotation.coords.iter()).enumerate() {
+            if !v.finite() {
+                return Err(Error::NonFinite {
+                    level: None,
+                    input: crate::error::Input::Value,
+                    row: k,
+                    col: 0,
+                });
+            }
+        }
+        let ctx = Context {
+            model: &self.model,
+            kinematics: &self.kinematics,
+            object: &input.object,
+        };
+        for rows in self.rows.iter_mut().take(self.level_count) {
+            rows.clear();
+        }
+        for (i, entry) in self.tasks.iter().enumerate().take(self.task_count) {
+            if let Some((task, level)) = entry {
+                self.states[i] = task.write(&ctx, &mut self.rows[*level])?;
+            }
+        }
+        let mut ramps = [T::one(); L];
+        if let Some(actions) = &self.actions {
+            for (l, r) in ramps.iter_mut().enumerate().take(self.level_count) {
+                *r = actions.ramp(l, input.time)?;
+            }
+        }
+        let y = solve(
+            &mut self.solver,
+            &self.levels[..self.level_count],
+            &self.rows[..self.level_count],
+            &ramps,
+            &self.weights,
+        )?;
+        let v0 = N - 6;
+        let mut output = Output {
+            y,
+            vehicle_reference: Vector6::from_fn(|i, _| y[v0 + i]),
+            coordinated: false,
+        };
+        if let Some(v) = input.vehicle_velocity {
+            if !v.iter().all(|x| x.finite()) {
+                return Err(Error::NonFinite {
+                    level: None,
+                    input: crate::error::Input::Value,
+                    row: 0,
+                    col: 0,
+                });
+            }
+            // the vehicle velocity is given: move its columns to the reference side
+            for rows in self.rows.iter_mut().take(self.level_count) {
+                for r in 0..rows.len {
+                    let mut jv = T::zero();
+                    for i in 0..6 {
+                        jv += rows.jt[(v0 + i, r)] * v[i];
+                        rows.jt[(v0 + i, r)] = T::zero();
+                    }
+                    rows.x[r] -= jv;
+                }
+            }
+            let mut arm_weights = self.weights;
+            for i in v0..N {
+                arm_weights[i] = T::zero();
+            }
+            let y2 = solve(
+                &mut self.solver,
+                &self.levels[..self.level_count],
+                &self.rows[..self.level_count],
+                &ramps,
+                &arm_weights,
+            )?;
+            for i in 0..v0 {
+                output.y[i] = y2[i];
+            }
+            output.coordinated = true;
+        }
+        self.output = output;
+        Ok(&self.output)
+    }
+
+    /// The output of the last step.
+    pub fn output(&self) -> &Output<T, N> {
+        &self.output
+    }
+}
+
+/// Solves the levels (with their transition ramps) and the least-priority level.
+fn solve<T: Real, const N: usize, const R: usize>(
+    solver: &mut Solver<T, N, 16>,
+    levels: &[LevelSpec],
+    rows: &[LevelRows<T, N, R>],
+    ramps: &[T],
+    weights: &SVector<T, N>,
+) -> Result<SVector<T, N>> {
+    solver.reset();
+    for ((spec, rows), ramp) in levels.iter().zip(rows).zip(ramps) {
+        if spec.equality {
+            solver.equality_rows(rows, *ramp)?;
+        } else if *ramp == T::one() {
+            solver.level_rows(rows)?;
+        } else {
+            let mut scaled = rows.clone();
+            scaled.scale_activations(*ramp);
+            solver.level_rows(&scaled)?;
+        }
+    }
+    solver.least_priority(weights)?;
+    solver.finish()
+}
