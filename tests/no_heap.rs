@@ -57,3 +57,34 @@ fn ten_thousand_solves_allocate_nothing() {
     assert_eq!(allocations() - start, 0, "solves allocated");
     assert!(sum.is_finite());
 }
+
+#[test]
+fn a_long_controller_run_allocates_nothing() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector6};
+    use std::path::Path;
+    use tpik::core::controller::Input;
+    // loading a model and a stack allocates; stepping must not
+    let (mut c, _) = tpik::kinematic::controller(Path::new("urdf/trident.urdf"), Path::new("config/trident.toml")).unwrap();
+    let object = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.15), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5));
+    let mut vehicle = Isometry3::translation(-2.6, 1.5, 3.0);
+    let mut q = [0.0, 0.5, 0.0, 1.2, 0.0, -0.6, 0.0];
+    let start = allocations();
+    for k in 0..20_000 {
+        let coordinated = k % 2 == 0;
+        let out = *c
+            .step(&Input {
+                q: &q,
+                vehicle,
+                object,
+                vehicle_velocity: coordinated.then(|| Vector6::repeat(0.01)),
+                time: k as f64 * 0.01,
+            })
+            .unwrap();
+        for j in 0..7 {
+            q[j] += out.y[j] * 0.01;
+        }
+        vehicle.translation.vector += vehicle.rotation * nalgebra::Vector3::new(out.y[7], out.y[8], out.y[9]) * 0.01;
+        vehicle.rotation *= UnitQuaternion::from_scaled_axis(nalgebra::Vector3::new(out.y[10], out.y[11], out.y[12]) * 0.01);
+    }
+    assert_eq!(allocations() - start, 0, "controller steps allocated");
+}
