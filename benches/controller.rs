@@ -11,7 +11,10 @@ use tpik::core::controller::Input;
 use tpik::kinematic::{Mission, controller, run};
 
 fn step(c: &mut Criterion) {
-    let (model, stack) = (Path::new("urdf/trident.urdf"), Path::new("config/trident.toml"));
+    let (model, stack) = (
+        Path::new("urdf/trident.urdf"),
+        Path::new("config/trident.toml"),
+    );
     let mission = Mission::default();
     let trace = run(model, stack, &mission).unwrap();
     let mut g = c.benchmark_group("controller_step_trident");
@@ -21,8 +24,11 @@ fn step(c: &mut Criterion) {
         let mut vehicle = mission.vehicle;
         for p in trace.samples.iter().take_while(|p| p.time < s.time) {
             let y = p.y;
-            vehicle.translation.vector += vehicle.rotation * nalgebra::Vector3::new(y[7], y[8], y[9]) * mission.dt;
-            vehicle.rotation *= nalgebra::UnitQuaternion::from_scaled_axis(nalgebra::Vector3::new(y[10], y[11], y[12]) * mission.dt);
+            vehicle.translation.vector +=
+                vehicle.rotation * nalgebra::Vector3::new(y[7], y[8], y[9]) * mission.dt;
+            vehicle.rotation *= nalgebra::UnitQuaternion::from_scaled_axis(
+                nalgebra::Vector3::new(y[10], y[11], y[12]) * mission.dt,
+            );
         }
         let (mut ctl, _) = controller(model, stack).unwrap();
         let input = Input {
@@ -32,7 +38,9 @@ fn step(c: &mut Criterion) {
             vehicle_velocity: None,
             time: s.time,
         };
-        g.bench_function(format!("t={t}s"), |b| b.iter(|| *black_box(ctl.step(black_box(&input)).unwrap())));
+        g.bench_function(format!("t={t}s"), |b| {
+            b.iter(|| *black_box(ctl.step(black_box(&input)).unwrap()))
+        });
         let coordinated = Input {
             vehicle_velocity: Some(Vector6::repeat(0.01)),
             ..input

@@ -1,18 +1,52 @@
-//! Runs controller steps of the TRIDENT stack in a loop at a mid-approach state, for profilers.
+//! Runs controller steps of the TRIDENT stack in a loop at the state of the kinematic mission
+//! at time T (default 3 s), for profilers: `profile_step [N] [T]`.
 use std::hint::black_box;
 use std::path::Path;
 use tpik::core::controller::Input;
-use tpik::kinematic::{Mission, controller};
+use tpik::kinematic::{Mission, controller, run};
 
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100_000);
-    let mission = Mission::default();
-    let (mut c, _) = controller(Path::new("urdf/trident.urdf"), Path::new("config/trident.toml")).unwrap();
-    let q = [0.1, 0.8, 0.1, 1.1, 0.1, -0.7, 0.1];
-    let input = Input { q: &q, vehicle: mission.vehicle, object: mission.object, vehicle_velocity: None, time: 3.0 };
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100_000);
+    let t: f64 = std::env::args()
+        .nth(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3.0);
+    let (model, stack) = (
+        Path::new("urdf/trident.urdf"),
+        Path::new("config/trident.toml"),
+    );
+    let mission = Mission {
+        duration: t,
+        ..Mission::default()
+    };
+    let trace = run(model, stack, &mission).unwrap();
+    let mut vehicle = mission.vehicle;
+    for p in &trace.samples[..trace.samples.len() - 1] {
+        let y = p.y;
+        vehicle.translation.vector +=
+            vehicle.rotation * nalgebra::Vector3::new(y[7], y[8], y[9]) * mission.dt;
+        vehicle.rotation *= nalgebra::UnitQuaternion::from_scaled_axis(
+            nalgebra::Vector3::new(y[10], y[11], y[12]) * mission.dt,
+        );
+    }
+    let last = trace.samples.last().unwrap();
+    let (mut c, _) = controller(model, stack).unwrap();
+    let input = Input {
+        q: &last.q,
+        vehicle,
+        object: mission.object,
+        vehicle_velocity: None,
+        time: t,
+    };
     let mut acc = 0.0;
     for _ in 0..n {
         acc += black_box(c.step(black_box(&input)).unwrap()).y[0];
     }
     println!("{acc}");
+    for r in c.reports() {
+        println!("{r:?}");
+    }
 }

@@ -122,7 +122,10 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 /// Loads the model and the stack.
-pub fn controller(model: &Path, stack: &Path) -> Result<(TridentController, Vec<String>), Box<dyn Error>> {
+pub fn controller(
+    model: &Path,
+    stack: &Path,
+) -> Result<(TridentController, Vec<String>), Box<dyn Error>> {
     let (m, names): (Model<f64, DOF, FRAMES>, _) = urdf::load(model)?;
     let cfg = config::load(stack)?;
     let c = cfg.build::<f64, DOF, FRAMES, 12, 16>(m, &names, &stack.display().to_string())?;
@@ -142,12 +145,23 @@ pub fn controller(model: &Path, stack: &Path) -> Result<(TridentController, Vec<
 pub fn run(model: &Path, stack: &Path, mission: &Mission) -> Result<Run, Box<dyn Error>> {
     let (mut c, tasks) = controller(model, stack)?;
     let (_, names) = urdf::load::<f64, DOF, FRAMES>(model)?;
-    let ee = names.frame("end_effector").ok_or("the model has no end_effector link")?;
+    let ee = names
+        .frame("end_effector")
+        .ok_or("the model has no end_effector link")?;
     if mission.q.len() != DOF - 6 {
-        return Err(format!("the mission gives {} joint positions, the model has {}", mission.q.len(), DOF - 6).into());
+        return Err(format!(
+            "the mission gives {} joint positions, the model has {}",
+            mission.q.len(),
+            DOF - 6
+        )
+        .into());
     }
     let limits = (0..DOF - 6)
-        .map(|j| c.model().limits(j).map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l.lower, l.upper)))
+        .map(|j| {
+            c.model()
+                .limits(j)
+                .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l.lower, l.upper))
+        })
         .collect();
     let mut rng = ChaCha8Rng::seed_from_u64(mission.seed);
     let mut q = mission.q.clone();
@@ -181,13 +195,19 @@ pub fn run(model: &Path, stack: &Path, mission: &Mission) -> Result<Run, Box<dyn
         let p = kin.pose(ee);
         let position_error = (goal.translation.vector - p.translation.vector).norm();
         let angle_error = (goal.rotation * p.rotation.inverse()).angle();
-        let manipulability = kin.manipulability(c.model(), ee, ManipulabilityRows::Full)?.value;
+        let manipulability = kin
+            .manipulability(c.model(), ee, ManipulabilityRows::Full)?
+            .value;
         let mut sample = Sample {
             time,
             q: [0.0; DOF - 6],
             y: [0.0; DOF],
-            activations: (0..c.task_count()).map(|i| c.task_state(i).map_or(0.0, |s| s.activation)).collect(),
-            values: (0..c.task_count()).map(|i| c.task_state(i).map_or(0.0, |s| s.value)).collect(),
+            activations: (0..c.task_count())
+                .map(|i| c.task_state(i).map_or(0.0, |s| s.activation))
+                .collect(),
+            values: (0..c.task_count())
+                .map(|i| c.task_state(i).map_or(0.0, |s| s.value))
+                .collect(),
             manipulability,
             position_error,
             angle_error,

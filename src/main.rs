@@ -32,7 +32,10 @@ struct Args {
 
 fn short(name: &str) -> String {
     let kind = name.rsplit(": ").next().unwrap_or(name);
-    kind.split('_').map(|w| &w[..w.len().min(4)]).collect::<Vec<_>>().join("_")
+    kind.split('_')
+        .map(|w| &w[..w.len().min(4)])
+        .collect::<Vec<_>>()
+        .join("_")
 }
 
 fn report(run: &Run, every: f64, dt: f64) {
@@ -47,7 +50,12 @@ fn report(run: &Run, every: f64, dt: f64) {
         for a in &s.activations {
             print!("{a:>10.3}");
         }
-        println!("{:>10.4} {:>9.2} {:>7.4}", s.position_error, s.angle_error.to_degrees(), s.manipulability);
+        println!(
+            "{:>10.4} {:>9.2} {:>7.4}",
+            s.position_error,
+            s.angle_error.to_degrees(),
+            s.manipulability
+        );
     }
 }
 
@@ -56,14 +64,28 @@ fn summary(run: &Run) {
     let margin = run
         .samples
         .iter()
-        .flat_map(|s| s.q.iter().zip(&run.limits).map(|(q, (lo, hi))| (q - lo).min(hi - q)))
+        .flat_map(|s| {
+            s.q.iter()
+                .zip(&run.limits)
+                .map(|(q, (lo, hi))| (q - lo).min(hi - q))
+        })
         .fold(f64::INFINITY, f64::min);
-    let min_mu = run.samples.iter().map(|s| s.manipulability).fold(f64::INFINITY, f64::min);
+    let min_mu = run
+        .samples
+        .iter()
+        .map(|s| s.manipulability)
+        .fold(f64::INFINITY, f64::min);
     let max_step = run
         .samples
         .windows(2)
         .filter(|w| !w[1].vision_update)
-        .map(|w| w[0].y[..7].iter().zip(&w[1].y[..7]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+        .map(|w| {
+            w[0].y[..7]
+                .iter()
+                .zip(&w[1].y[..7])
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
         .fold(0.0, f64::max);
     println!();
     match run.grasped_at {
@@ -77,7 +99,9 @@ fn summary(run: &Run) {
     }
     println!("smallest joint-limit margin: {margin:.3} rad");
     println!("smallest manipulability: {min_mu:.4}");
-    println!("largest step in a q̇ component between steps without a vision update: {max_step:.4} rad/s");
+    println!(
+        "largest step in a q̇ component between steps without a vision update: {max_step:.4} rad/s"
+    );
 }
 
 fn main() -> ExitCode {
@@ -98,7 +122,11 @@ fn main() -> ExitCode {
         Ok(run) => {
             report(&run, args.every, mission.dt);
             summary(&run);
-            if run.grasped_at.is_some() { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+            if run.grasped_at.is_some() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
         }
         Err(e) => {
             eprintln!("tpik: {e}");

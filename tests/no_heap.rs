@@ -64,8 +64,15 @@ fn a_long_controller_run_allocates_nothing() {
     use std::path::Path;
     use tpik::core::controller::Input;
     // loading a model and a stack allocates; stepping must not
-    let (mut c, _) = tpik::kinematic::controller(Path::new("urdf/trident.urdf"), Path::new("config/trident.toml")).unwrap();
-    let object = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.15), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5));
+    let (mut c, _) = tpik::kinematic::controller(
+        Path::new("urdf/trident.urdf"),
+        Path::new("config/trident.toml"),
+    )
+    .unwrap();
+    let object = Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 0.15),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5),
+    );
     let mut vehicle = Isometry3::translation(-2.6, 1.5, 3.0);
     let mut q = [0.0, 0.5, 0.0, 1.2, 0.0, -0.6, 0.0];
     let start = allocations();
@@ -83,8 +90,11 @@ fn a_long_controller_run_allocates_nothing() {
         for j in 0..7 {
             q[j] += out.y[j] * 0.01;
         }
-        vehicle.translation.vector += vehicle.rotation * nalgebra::Vector3::new(out.y[7], out.y[8], out.y[9]) * 0.01;
-        vehicle.rotation *= UnitQuaternion::from_scaled_axis(nalgebra::Vector3::new(out.y[10], out.y[11], out.y[12]) * 0.01);
+        vehicle.translation.vector +=
+            vehicle.rotation * nalgebra::Vector3::new(out.y[7], out.y[8], out.y[9]) * 0.01;
+        vehicle.rotation *= UnitQuaternion::from_scaled_axis(
+            nalgebra::Vector3::new(out.y[10], out.y[11], out.y[12]) * 0.01,
+        );
     }
     assert_eq!(allocations() - start, 0, "controller steps allocated");
 }

@@ -41,8 +41,8 @@ use crate::model::urdf::Names;
 use crate::model::{ManipulabilityRows, Model};
 use crate::scalar::Real;
 use crate::tasks::{
-    Altitude, AnyTask, ArmPosture, CameraCentering, FrameOrientation, FramePosition, Goal, HorizontalDistance,
-    JointLimits, ManipulabilityTask, Tilt, VehicleHeading,
+    Altitude, AnyTask, ArmPosture, CameraCentering, FrameOrientation, FramePosition, Goal,
+    HorizontalDistance, JointLimits, ManipulabilityTask, Tilt, VehicleHeading,
 };
 
 /// A stack file that cannot become a controller: the file, the element and the field.
@@ -135,7 +135,10 @@ pub struct LeastPriorityConfig {
 
 impl Default for LeastPriorityConfig {
     fn default() -> Self {
-        Self { arm: 0.0, vehicle: 1.0 }
+        Self {
+            arm: 0.0,
+            vehicle: 1.0,
+        }
     }
 }
 
@@ -435,11 +438,14 @@ impl StackConfig {
         };
         let s = &self.solver;
         let params = match s.algorithm {
-            AlgorithmConfig::Icat => Params::icat(T::lit(s.lambda), T::lit(s.threshold), T::lit(s.eta)),
+            AlgorithmConfig::Icat => {
+                Params::icat(T::lit(s.lambda), T::lit(s.threshold), T::lit(s.eta))
+            }
             AlgorithmConfig::Paper => Params::paper(T::lit(s.lambda), T::lit(s.threshold)),
         }
         .map_err(|e| fail("[solver]".into(), e))?;
-        let mut c = Controller::<T, N, F, L, R>::new(model.clone(), params).map_err(|e| fail("stack".into(), e))?;
+        let mut c = Controller::<T, N, F, L, R>::new(model.clone(), params)
+            .map_err(|e| fail("stack".into(), e))?;
         let lp = &self.least_priority;
         let mut w = SVector::<T, N>::zeros();
         for i in 0..N {
@@ -475,7 +481,10 @@ impl StackConfig {
                 file: file.into(),
                 element: element.into(),
                 field: field.into(),
-                message: format!("no link \"{name}\" in robot \"{}\" (links: {:?})", names.robot, names.frames),
+                message: format!(
+                    "no link \"{name}\" in robot \"{}\" (links: {:?})",
+                    names.robot, names.frames
+                ),
             })
         };
         for (li, level) in self.levels.iter().enumerate() {
@@ -489,59 +498,132 @@ impl StackConfig {
                     message: "a level needs at least one task".into(),
                 });
             }
-            let l = c.add_level(level.equality).map_err(|e| fail(lelement.clone(), e))?;
+            let l = c
+                .add_level(level.equality)
+                .map_err(|e| fail(lelement.clone(), e))?;
             for (ti, task) in level.tasks.iter().enumerate() {
                 let element = format!("{lelement}, task {} ({})", ti + 1, task.kind());
                 let built: Result<AnyTask<T, N>, ConfigError> = (|| {
                     let t = |x: f64| T::lit(x);
                     let e = |err: Error| fail(element.clone(), err);
                     Ok(match task {
-                        TaskConfig::JointLimits { band, gain } => {
-                            AnyTask::JointLimits(JointLimits::new(&model, t(*band), t(*gain)).map_err(e)?)
-                        }
-                        TaskConfig::Manipulability { frame: f, min, band, gain, rows } => {
+                        TaskConfig::JointLimits { band, gain } => AnyTask::JointLimits(
+                            JointLimits::new(&model, t(*band), t(*gain)).map_err(e)?,
+                        ),
+                        TaskConfig::Manipulability {
+                            frame: f,
+                            min,
+                            band,
+                            gain,
+                            rows,
+                        } => {
                             let rows = match rows {
                                 RowsConfig::Full => ManipulabilityRows::Full,
                                 RowsConfig::Position => ManipulabilityRows::Position,
                             };
                             AnyTask::Manipulability(
-                                ManipulabilityTask::new(&model, frame(&element, "frame", f)?, rows, t(*min), t(*band), t(*gain))
-                                    .map_err(e)?,
+                                ManipulabilityTask::new(
+                                    &model,
+                                    frame(&element, "frame", f)?,
+                                    rows,
+                                    t(*min),
+                                    t(*band),
+                                    t(*gain),
+                                )
+                                .map_err(e)?,
                             )
                         }
-                        TaskConfig::CameraCentering { camera, max, band, gain } => AnyTask::CameraCentering(
-                            CameraCentering::new(&model, frame(&element, "camera", camera)?, t(*max), t(*band), t(*gain))
-                                .map_err(e)?,
+                        TaskConfig::CameraCentering {
+                            camera,
+                            max,
+                            band,
+                            gain,
+                        } => AnyTask::CameraCentering(
+                            CameraCentering::new(
+                                &model,
+                                frame(&element, "camera", camera)?,
+                                t(*max),
+                                t(*band),
+                                t(*gain),
+                            )
+                            .map_err(e)?,
                         ),
-                        TaskConfig::HorizontalDistance { frame: f, max, band, gain } => AnyTask::HorizontalDistance(
-                            HorizontalDistance::new(&model, frame(&element, "frame", f)?, t(*max), t(*band), t(*gain))
-                                .map_err(e)?,
+                        TaskConfig::HorizontalDistance {
+                            frame: f,
+                            max,
+                            band,
+                            gain,
+                        } => AnyTask::HorizontalDistance(
+                            HorizontalDistance::new(
+                                &model,
+                                frame(&element, "frame", f)?,
+                                t(*max),
+                                t(*band),
+                                t(*gain),
+                            )
+                            .map_err(e)?,
                         ),
-                        TaskConfig::Altitude { frame: f, min, max, band, gain } => AnyTask::Altitude(
-                            Altitude::new(&model, frame(&element, "frame", f)?, t(*min), t(*max), t(*band), t(*gain))
-                                .map_err(e)?,
+                        TaskConfig::Altitude {
+                            frame: f,
+                            min,
+                            max,
+                            band,
+                            gain,
+                        } => AnyTask::Altitude(
+                            Altitude::new(
+                                &model,
+                                frame(&element, "frame", f)?,
+                                t(*min),
+                                t(*max),
+                                t(*band),
+                                t(*gain),
+                            )
+                            .map_err(e)?,
                         ),
                         TaskConfig::Tilt { max, band, gain } => {
                             AnyTask::Tilt(Tilt::new(t(*max), t(*band), t(*gain)).map_err(e)?)
                         }
-                        TaskConfig::FramePosition { frame: f, goal: g, gain, max_speed } => AnyTask::FramePosition(
-                            FramePosition::new(&model, frame(&element, "frame", f)?, goal(g).map_err(e)?, t(*gain), t(*max_speed))
-                                .map_err(e)?,
+                        TaskConfig::FramePosition {
+                            frame: f,
+                            goal: g,
+                            gain,
+                            max_speed,
+                        } => AnyTask::FramePosition(
+                            FramePosition::new(
+                                &model,
+                                frame(&element, "frame", f)?,
+                                goal(g).map_err(e)?,
+                                t(*gain),
+                                t(*max_speed),
+                            )
+                            .map_err(e)?,
                         ),
-                        TaskConfig::FrameOrientation { frame: f, goal: g, gain, max_speed } => AnyTask::FrameOrientation(
-                            FrameOrientation::new(&model, frame(&element, "frame", f)?, goal(g).map_err(e)?, t(*gain), t(*max_speed))
-                                .map_err(e)?,
+                        TaskConfig::FrameOrientation {
+                            frame: f,
+                            goal: g,
+                            gain,
+                            max_speed,
+                        } => AnyTask::FrameOrientation(
+                            FrameOrientation::new(
+                                &model,
+                                frame(&element, "frame", f)?,
+                                goal(g).map_err(e)?,
+                                t(*gain),
+                                t(*max_speed),
+                            )
+                            .map_err(e)?,
                         ),
-                        TaskConfig::VehicleHeading { yaw, gain } => {
-                            AnyTask::VehicleHeading(VehicleHeading::new(t(*yaw), t(*gain)).map_err(e)?)
-                        }
+                        TaskConfig::VehicleHeading { yaw, gain } => AnyTask::VehicleHeading(
+                            VehicleHeading::new(t(*yaw), t(*gain)).map_err(e)?,
+                        ),
                         TaskConfig::ArmPosture { reference, gain } => {
                             let r: Vec<T> = reference.iter().map(|v| t(*v)).collect();
                             AnyTask::ArmPosture(ArmPosture::new(&r, t(*gain)).map_err(e)?)
                         }
                     })
                 })();
-                c.add_task(l, built?).map_err(|e| fail(element.clone(), e))?;
+                c.add_task(l, built?)
+                    .map_err(|e| fail(element.clone(), e))?;
             }
         }
         if !self.actions.is_empty() {

@@ -55,7 +55,13 @@ struct LevelSpec {
 }
 
 /// The controller for `N - 6` arm joints, `F` frames, up to `L` levels of up to `R` rows.
-pub struct Controller<T: Real, const N: usize, const F: usize, const L: usize = 12, const R: usize = 16> {
+pub struct Controller<
+    T: Real,
+    const N: usize,
+    const F: usize,
+    const L: usize = 12,
+    const R: usize = 16,
+> {
     model: Model<T, N, F>,
     kinematics: Kinematics<T, N, F>,
     levels: [LevelSpec; L],
@@ -70,7 +76,9 @@ pub struct Controller<T: Real, const N: usize, const F: usize, const L: usize = 
     output: Output<T, N>,
 }
 
-impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize> Controller<T, N, F, L, R> {
+impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
+    Controller<T, N, F, L, R>
+{
     /// A controller with no levels, minimizing `‖v‖` last (eq. 24).
     pub fn new(model: Model<T, N, F>, params: Params<T>) -> Result<Self> {
         model.complete()?;
@@ -192,7 +200,12 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize> Co
     }
 
     /// Per-component bounds on `y` (see [`Solver::set_bounds`]).
-    pub fn set_bounds(&mut self, lower: &SVector<T, N>, upper: &SVector<T, N>, floor: T) -> Result<()> {
+    pub fn set_bounds(
+        &mut self,
+        lower: &SVector<T, N>,
+        upper: &SVector<T, N>,
+        floor: T,
+    ) -> Result<()> {
         self.solver.set_bounds(lower, upper, floor)
     }
 
@@ -223,8 +236,16 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize> Co
 
     /// One control step: every task updated from `input`, the stack solved.
     pub fn step(&mut self, input: &Input<'_, T>) -> Result<&Output<T, N>> {
-        self.kinematics.update(&self.model, input.q, &input.vehicle)?;
-        for (k, v) in input.object.translation.vector.iter().chain(input.object.rotation.coords.iter()).enumerate() {
+        self.kinematics
+            .update(&self.model, input.q, &input.vehicle)?;
+        for (k, v) in input
+            .object
+            .translation
+            .vector
+            .iter()
+            .chain(input.object.rotation.coords.iter())
+            .enumerate()
+        {
             if !v.finite() {
                 return Err(Error::NonFinite {
                     level: None,

@@ -119,10 +119,15 @@ pub(crate) struct Step<T> {
     pub(crate) saturation: T,
 }
 
-/// Scratch for the `N×N` matrices of a level.
+/// Scratch for the matrices of a level (all at most `N×N` in the coordinates of `Z`).
 pub(crate) struct Scratch<T, const N: usize> {
+    /// iCAT's `M̃ = B̃ᵀB̃ + η KᵀK` and its factorization.
     pub(crate) mat: SMatrix<T, N, N>,
     pub(crate) factor: Factor<T, N>,
+    /// The Gram matrix behind `X#` (`B̃B̃ᵀ` or `B̃ᵀB̃`, whichever is smaller) and its
+    /// factorization.
+    pub(crate) gram: SMatrix<T, N, N>,
+    pub(crate) small: Factor<T, N>,
 }
 
 /// The task-priority solver for `N` degrees of freedom, recording up to `L` level reports.
@@ -146,6 +151,8 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             scratch: Scratch {
                 mat: SMatrix::zeros(),
                 factor: Factor::new(),
+                gram: SMatrix::zeros(),
+                small: Factor::new(),
             },
             saturation: None,
             reports: [LevelReport::empty(0, LevelKind::Inequality, 0); L],

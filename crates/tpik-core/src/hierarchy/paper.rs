@@ -16,8 +16,8 @@ use nalgebra::{SMatrix, SVector};
 
 use super::state::{Coords, Rows};
 use super::{Solver, Step};
-use crate::linalg::dense::{axpy, col, combine, dot, gram};
-use crate::linalg::spectral::{Factor, FactorInfo, Fail, Spectral};
+use crate::linalg::dense::{axpy, col, combine, dot, gram_cols_into, gram_rows_into};
+use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
 impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
@@ -88,6 +88,7 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
         let Self {
             params,
             state,
+            scratch,
             saturation,
             ..
         } = self;
@@ -96,9 +97,32 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
         for v in e.iter_mut().take(m) {
             *v *= alpha;
         }
-        let mut fs = Factor::<T, M>::new();
-        fs.compute(&gram(&xt, m), m, Spectral::Paper(params.reg, alpha))?;
-        let pinv_times = |u: &[T; M]| combine(&xt, &fs.apply(u), m);
+        // (αX)^# = Xᵀ K(XXᵀ) (m ≤ d) or K(XᵀX) Xᵀ (m > d), K the spectral function of eq. (17)
+        let d = state.d;
+        let rowwise = m <= d;
+        let k = if rowwise {
+            gram_rows_into(&xt, m, &mut scratch.gram);
+            m
+        } else {
+            gram_cols_into(&xt, m, d, &mut scratch.gram);
+            d
+        };
+        scratch
+            .small
+            .compute(&scratch.gram, k, Spectral::Paper(params.reg, alpha))?;
+        let fs = &scratch.small;
+        let pinv_times = |u: &[T; M]| -> SVector<T, N> {
+            if rowwise {
+                let mut v = [T::zero(); N];
+                v[..m].copy_from_slice(&u[..m]);
+                let g = fs.apply(&v);
+                let mut gm = [T::zero(); M];
+                gm[..m].copy_from_slice(&g[..m]);
+                combine(&xt, &gm, m)
+            } else {
+                SVector::from(fs.apply(&combine(&xt, u, m).into()))
+            }
+        };
         let sat = if update_q {
             let mut gp = SMatrix::<T, N, M>::zeros();
             for c in 0..m {
@@ -119,7 +143,7 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             Self::add(state, saturation, state.expand(&delta))
         };
         Ok(Step {
-            info: fs.info,
+            info: scratch.small.info,
             saturation: sat,
         })
     }

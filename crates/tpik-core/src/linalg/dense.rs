@@ -67,19 +67,40 @@ pub(crate) fn dots<T: Real, const N: usize, const M: usize>(
     out
 }
 
-/// The lower triangle of the Gram matrix of the leading `m` columns (`X Xᵀ`).
+/// The lower triangle of `X Xᵀ` (`m×m`) for the leading `m` columns of `xt = Xᵀ`, into `out`.
 #[inline]
-pub(crate) fn gram<T: Real, const N: usize, const M: usize>(
+pub(crate) fn gram_rows_into<T: Real, const N: usize, const M: usize>(
     xt: &SMatrix<T, N, M>,
     m: usize,
-) -> SMatrix<T, M, M> {
-    let mut s = SMatrix::<T, M, M>::zeros();
+    out: &mut SMatrix<T, N, N>,
+) {
     for j in 0..m {
         for i in j..m {
-            s[(i, j)] = dot(col(xt, i), col(xt, j));
+            out[(i, j)] = dot(col(xt, i), col(xt, j));
         }
     }
-    s
+}
+
+/// The lower triangle of `XᵀX` (`d×d`) for the leading `m` columns of `xt = Xᵀ` (entries
+/// beyond `d` zero), into `out`.
+#[inline]
+pub(crate) fn gram_cols_into<T: Real, const N: usize, const M: usize>(
+    xt: &SMatrix<T, N, M>,
+    m: usize,
+    d: usize,
+    out: &mut SMatrix<T, N, N>,
+) {
+    for j in 0..d {
+        for v in &mut col_mut(out, j)[j..d] {
+            *v = T::zero();
+        }
+    }
+    for r in 0..m {
+        let x = col(xt, r);
+        for j in 0..d {
+            axpy(&mut col_mut(out, j)[j..d], x[j], &x[j..d]);
+        }
+    }
 }
 
 /// Element-wise product of the leading `m` entries.

@@ -4,7 +4,5 @@
 pub(crate) mod cholesky;
 pub(crate) mod dense;
 pub(crate) mod eigen;
-/// An independent (slower) eigensolver the unit tests check the others against.
-#[cfg(test)]
 pub(crate) mod jacobi;
 pub(crate) mod spectral;

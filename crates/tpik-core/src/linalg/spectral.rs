@@ -14,7 +14,7 @@
 
 use nalgebra::SMatrix;
 
-use super::{cholesky, dense, eigen};
+use super::{cholesky, dense, eigen, jacobi};
 use crate::regularization::{DROP, Regularization};
 use crate::scalar::Real;
 
@@ -265,7 +265,15 @@ impl<T: Real, const K: usize> Factor<T, K> {
     fn eigen(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
         let mut lambda = [T::zero(); K];
         if !eigen::symmetric(m, k, &mut self.l, &mut lambda) {
-            return Err(Fail::NotConverged);
+            // QL's sweep bound can be hit on extremely graded matrices; cyclic Jacobi converges
+            // on any finite symmetric matrix (and is bounded too)
+            let mut a = *m;
+            if !jacobi::eigen(&mut a, k, &mut self.l) {
+                return Err(Fail::NotConverged);
+            }
+            for (i, l) in lambda.iter_mut().enumerate().take(k) {
+                *l = a[(i, i)];
+            }
         }
         self.info.eigen = true;
         for i in 0..k {
@@ -360,7 +368,6 @@ fn gram_of_l<T: Real, const K: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::linalg::jacobi;
 
     fn reference_apply<const K: usize>(
         m: &SMatrix<f64, K, K>,
