@@ -20,20 +20,10 @@ fn step(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step_trident");
     for t in [3.0, 8.0] {
         let s = trace.samples.iter().find(|s| s.time >= t).unwrap();
-        // the vehicle pose at that time, by replaying the integration
-        let mut vehicle = mission.vehicle;
-        for p in trace.samples.iter().take_while(|p| p.time < s.time) {
-            let y = p.y;
-            vehicle.translation.vector +=
-                vehicle.rotation * nalgebra::Vector3::new(y[7], y[8], y[9]) * mission.dt;
-            vehicle.rotation *= nalgebra::UnitQuaternion::from_scaled_axis(
-                nalgebra::Vector3::new(y[10], y[11], y[12]) * mission.dt,
-            );
-        }
         let (mut ctl, _) = controller(model, stack).unwrap();
         let input = Input {
             q: &s.q,
-            vehicle,
+            vehicle: s.vehicle,
             object: mission.object,
             vehicle_velocity: None,
             time: s.time,

@@ -23,20 +23,11 @@ fn main() {
         ..Mission::default()
     };
     let trace = run(model, stack, &mission).unwrap();
-    let mut vehicle = mission.vehicle;
-    for p in &trace.samples[..trace.samples.len() - 1] {
-        let y = p.y;
-        vehicle.translation.vector +=
-            vehicle.rotation * nalgebra::Vector3::new(y[7], y[8], y[9]) * mission.dt;
-        vehicle.rotation *= nalgebra::UnitQuaternion::from_scaled_axis(
-            nalgebra::Vector3::new(y[10], y[11], y[12]) * mission.dt,
-        );
-    }
     let last = trace.samples.last().unwrap();
     let (mut c, _) = controller(model, stack).unwrap();
     let input = Input {
         q: &last.q,
-        vehicle,
+        vehicle: last.vehicle,
         object: mission.object,
         vehicle_velocity: None,
         time: t,

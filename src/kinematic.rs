@@ -85,6 +85,8 @@ pub struct Sample {
     pub time: f64,
     /// Joint positions.
     pub q: [f64; DOF - 6],
+    /// The vehicle's pose.
+    pub vehicle: Isometry3<f64>,
     /// The velocity reference.
     pub y: [f64; DOF],
     /// Activation of each task.
@@ -201,6 +203,7 @@ pub fn run(model: &Path, stack: &Path, mission: &Mission) -> Result<Run, Box<dyn
         let mut sample = Sample {
             time,
             q: [0.0; DOF - 6],
+            vehicle,
             y: [0.0; DOF],
             activations: (0..c.task_count())
                 .map(|i| c.task_state(i).map_or(0.0, |s| s.activation))

@@ -1,6 +1,9 @@
 //! The kinematic model of every shipped URDF against central finite differences: geometric
 //! Jacobians of every frame (arm joints and vehicle twist) and the manipulability gradient.
 
+mod common;
+
+use common::perturbed;
 use nalgebra::{Isometry3, SVector, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -48,21 +51,8 @@ fn fd_column<const N: usize, const F: usize>(
     f: usize,
     k: usize,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let dof = model.dof();
     let eval = |s: f64| {
-        let mut q = q.to_vec();
-        let mut p = *pose;
-        if k < dof {
-            q[k] += s;
-        } else if k < dof + 3 {
-            let mut e = Vector3::zeros();
-            e[k - dof] = s;
-            p.translation.vector += p.rotation * e;
-        } else {
-            let mut e = Vector3::zeros();
-            e[k - dof - 3] = s;
-            p.rotation *= UnitQuaternion::from_scaled_axis(e);
-        }
+        let (q, p) = perturbed(q, pose, k, s);
         let mut kin = Kinematics::<f64, N, F>::new();
         kin.update(model, &q, &p).unwrap();
         *kin.pose(f)

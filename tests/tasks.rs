@@ -2,7 +2,10 @@
 //! central finite differences along each direction of `y` on random states of the TRIDENT
 //! model; equality tasks' rows are the Jacobians of their frames.
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+mod common;
+
+use common::perturbed;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tpik::core::LevelRows;
@@ -16,24 +19,6 @@ use tpik::core::tasks::{
 const N: usize = 13;
 const F: usize = 32;
 const H: f64 = 1e-6;
-
-fn perturbed(q: &[f64], pose: &Isometry3<f64>, k: usize, s: f64) -> (Vec<f64>, Isometry3<f64>) {
-    let mut q = q.to_vec();
-    let mut p = *pose;
-    let dof = q.len();
-    if k < dof {
-        q[k] += s;
-    } else if k < dof + 3 {
-        let mut e = Vector3::zeros();
-        e[k - dof] = s;
-        p.translation.vector += p.rotation * e;
-    } else {
-        let mut e = Vector3::zeros();
-        e[k - dof - 3] = s;
-        p.rotation *= UnitQuaternion::from_scaled_axis(e);
-    }
-    (q, p)
-}
 
 fn eval(
     task: &dyn Task<f64, N, F>,

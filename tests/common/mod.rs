@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use faer::Mat;
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Isometry3, SMatrix, SVector, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tpik::core::{LevelReport, Result, Solver};
@@ -365,4 +365,24 @@ pub fn tpik_solve<const N: usize>(
         s.least_priority(&to_svector::<N>(w))?;
     }
     Ok(s.finish()?.iter().copied().collect())
+}
+
+/// The state moved by `s` along direction `k` of `y = [q̇; v]`: arm joint `k`, or the
+/// vehicle's body twist component `k - dof` (linear, then angular).
+pub fn perturbed(q: &[f64], pose: &Isometry3<f64>, k: usize, s: f64) -> (Vec<f64>, Isometry3<f64>) {
+    let mut q = q.to_vec();
+    let mut p = *pose;
+    let dof = q.len();
+    if k < dof {
+        q[k] += s;
+    } else if k < dof + 3 {
+        let mut e = Vector3::zeros();
+        e[k - dof] = s;
+        p.translation.vector += p.rotation * e;
+    } else {
+        let mut e = Vector3::zeros();
+        e[k - dof - 3] = s;
+        p.rotation *= UnitQuaternion::from_scaled_axis(e);
+    }
+    (q, p)
 }

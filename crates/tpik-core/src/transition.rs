@@ -11,15 +11,25 @@ use crate::scalar::Real;
 /// neither. `elapsed` is the time since the switch (negative counts as 0), `duration > 0`.
 pub fn ramp<T: Real>(in_previous: bool, in_current: bool, elapsed: T, duration: T) -> Result<T> {
     let elapsed = finite_param("elapsed", elapsed, "a finite time")?;
+    Ok(ramp_unchecked(
+        in_previous,
+        in_current,
+        elapsed,
+        duration_param(duration)?,
+    ))
+}
+
+fn duration_param<T: Real>(duration: T) -> Result<T> {
     let duration = finite_param("duration", duration, "a finite, positive duration")?;
-    if !(duration > T::zero()) {
-        return Err(Error::InvalidParameter {
+    if duration > T::zero() {
+        Ok(duration)
+    } else {
+        Err(Error::InvalidParameter {
             name: "duration",
             value: duration.to_f64(),
             expected: "a positive transition duration",
-        });
+        })
     }
-    Ok(ramp_unchecked(in_previous, in_current, elapsed, duration))
 }
 
 fn ramp_unchecked<T: Real>(in_previous: bool, in_current: bool, elapsed: T, duration: T) -> T {
@@ -64,14 +74,7 @@ impl<T: Real, const A: usize> Actions<T, A> {
     /// Actions given as level masks (see [`levels`]), switching over `duration > 0` seconds.
     /// No action is current until [`set`](Self::set).
     pub fn new(members: [u64; A], duration: T) -> Result<Self> {
-        let duration = finite_param("duration", duration, "a finite, positive duration")?;
-        if !(duration > T::zero()) {
-            return Err(Error::InvalidParameter {
-                name: "duration",
-                value: duration.to_f64(),
-                expected: "a positive transition duration",
-            });
-        }
+        let duration = duration_param(duration)?;
         Ok(Self {
             members,
             previous: None,

@@ -15,9 +15,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::state::Coords;
 use super::{Solver, Step};
-use crate::linalg::dense::{
-    axpy, col, col_mut, combine, dots, gram_cols_into, gram_rows_into, times,
-};
+use crate::linalg::dense::{axpy, col, col_mut, combine, dots, times};
 use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
@@ -60,32 +58,11 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
                 *v *= sa[i];
             }
         }
-        // X̃#I = B̃ᵀ g(B̃B̃ᵀ) A^{3/2} (m ≤ d) or g(B̃ᵀB̃) B̃ᵀ A^{3/2} (m > d): one factorization
-        // of size min(m, d) ≤ N, in the solver's workspace
-        let rowwise = m <= d;
-        let k = if rowwise {
-            gram_rows_into(&bt, m, &mut scratch.gram);
-            m
-        } else {
-            gram_cols_into(&bt, m, d, &mut scratch.gram);
-            d
-        };
-        scratch.small.compute(&scratch.gram, k, spectral)?;
-        let mut info = scratch.small.info;
-        let fs = &scratch.small;
-        let xi_times = |u: &[T; M]| -> SVector<T, N> {
-            let w = times(&a32, u, m);
-            if rowwise {
-                let mut v = [T::zero(); N];
-                v[..m].copy_from_slice(&w[..m]);
-                let g = fs.apply(&v);
-                let mut gm = [T::zero(); M];
-                gm[..m].copy_from_slice(&g[..m]);
-                combine(&bt, &gm, m)
-            } else {
-                SVector::from(fs.apply(&combine(&bt, &w, m).into()))
-            }
-        };
+        // X̃#I u = B̃ᵀ g(B̃B̃ᵀ) (a^{3/2} ⊙ u), from one factorization of size min(m, d)
+        scratch.rows.factor_rows(&bt, m, d, spectral)?;
+        let mut info = scratch.rows.factor.info;
+        let pinv = &scratch.rows;
+        let xi_times = |u: &[T; M]| pinv.pinv(&bt, m, d, &times(&a32, u, m));
 
         // W e = X X#Q e
         let we = if lv.first {

@@ -34,7 +34,8 @@ pub use report::{LevelKind, LevelReport};
 pub use rows::LevelRows;
 
 use crate::error::{Error, Input, Result, finite_param};
-use crate::linalg::spectral::{Factor, FactorInfo, Fail};
+use crate::linalg::dense::{combine, gram_cols_into, gram_rows_into};
+use crate::linalg::spectral::{Factor, FactorInfo, Fail, Spectral};
 use crate::regularization::Regularization;
 use crate::scalar::Real;
 use saturation::Saturation;
@@ -124,10 +125,56 @@ pub(crate) struct Scratch<T, const N: usize> {
     /// iCAT's `M̃ = B̃ᵀB̃ + η KᵀK` and its factorization.
     pub(crate) mat: SMatrix<T, N, N>,
     pub(crate) factor: Factor<T, N>,
-    /// The Gram matrix behind `X#` (`B̃B̃ᵀ` or `B̃ᵀB̃`, whichever is smaller) and its
-    /// factorization.
-    pub(crate) gram: SMatrix<T, N, N>,
-    pub(crate) small: Factor<T, N>,
+    /// The pseudo-inverse behind `X#`.
+    pub(crate) rows: RowPinv<T, N>,
+}
+
+/// A regularized pseudo-inverse of a level's rows, `Xᵀ f(XXᵀ)`.
+pub(crate) struct RowPinv<T, const N: usize> {
+    gram: SMatrix<T, N, N>,
+    pub(crate) factor: Factor<T, N>,
+}
+
+impl<T: Real, const N: usize> RowPinv<T, N> {
+    /// Factorizes `f` of the Gram matrix of the `m` rows `xt = Xᵀ` (coordinates, `d` long):
+    /// `X Xᵀ` when `m ≤ d`, else `XᵀX`, so that [`pinv`](Self::pinv) applies
+    /// `Xᵀ f(XXᵀ) = f(XᵀX) Xᵀ` with one factorization of size `min(m, d) ≤ N`.
+    pub(crate) fn factor_rows<const M: usize>(
+        &mut self,
+        xt: &SMatrix<T, N, M>,
+        m: usize,
+        d: usize,
+        f: Spectral<T>,
+    ) -> core::result::Result<(), Fail> {
+        let k = if m <= d {
+            gram_rows_into(xt, m, &mut self.gram);
+            m
+        } else {
+            gram_cols_into(xt, m, d, &mut self.gram);
+            d
+        };
+        self.factor.compute(&self.gram, k, f)
+    }
+
+    /// `Xᵀ f(XXᵀ) u` for the rows last given to [`factor_rows`](Self::factor_rows).
+    pub(crate) fn pinv<const M: usize>(
+        &self,
+        xt: &SMatrix<T, N, M>,
+        m: usize,
+        d: usize,
+        u: &[T; M],
+    ) -> SVector<T, N> {
+        if m <= d {
+            let mut v = [T::zero(); N];
+            v[..m].copy_from_slice(&u[..m]);
+            let g = self.factor.apply(&v);
+            let mut gm = [T::zero(); M];
+            gm[..m].copy_from_slice(&g[..m]);
+            combine(xt, &gm, m)
+        } else {
+            SVector::from(self.factor.apply(&combine(xt, u, m).into()))
+        }
+    }
 }
 
 /// The task-priority solver for `N` degrees of freedom, recording up to `L` level reports.
@@ -151,8 +198,10 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             scratch: Scratch {
                 mat: SMatrix::zeros(),
                 factor: Factor::new(),
-                gram: SMatrix::zeros(),
-                small: Factor::new(),
+                rows: RowPinv {
+                    gram: SMatrix::zeros(),
+                    factor: Factor::new(),
+                },
             },
             saturation: None,
             reports: [LevelReport::empty(0, LevelKind::Inequality, 0); L],

@@ -16,7 +16,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::state::{Coords, Rows};
 use super::{Solver, Step};
-use crate::linalg::dense::{axpy, col, combine, dot, gram_cols_into, gram_rows_into};
+use crate::linalg::dense::{axpy, col, dot};
 use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
@@ -97,32 +97,13 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
         for v in e.iter_mut().take(m) {
             *v *= alpha;
         }
-        // (αX)^# = Xᵀ K(XXᵀ) (m ≤ d) or K(XᵀX) Xᵀ (m > d), K the spectral function of eq. (17)
+        // (αX)^# = Xᵀ K(XXᵀ), K the spectral function of eq. (17)
         let d = state.d;
-        let rowwise = m <= d;
-        let k = if rowwise {
-            gram_rows_into(&xt, m, &mut scratch.gram);
-            m
-        } else {
-            gram_cols_into(&xt, m, d, &mut scratch.gram);
-            d
-        };
         scratch
-            .small
-            .compute(&scratch.gram, k, Spectral::Paper(params.reg, alpha))?;
-        let fs = &scratch.small;
-        let pinv_times = |u: &[T; M]| -> SVector<T, N> {
-            if rowwise {
-                let mut v = [T::zero(); N];
-                v[..m].copy_from_slice(&u[..m]);
-                let g = fs.apply(&v);
-                let mut gm = [T::zero(); M];
-                gm[..m].copy_from_slice(&g[..m]);
-                combine(&xt, &gm, m)
-            } else {
-                SVector::from(fs.apply(&combine(&xt, u, m).into()))
-            }
-        };
+            .rows
+            .factor_rows(&xt, m, d, Spectral::Paper(params.reg, alpha))?;
+        let pinv = &scratch.rows;
+        let pinv_times = |u: &[T; M]| pinv.pinv(&xt, m, d, u);
         let sat = if update_q {
             let mut gp = SMatrix::<T, N, M>::zeros();
             for c in 0..m {
@@ -143,7 +124,7 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             Self::add(state, saturation, state.expand(&delta))
         };
         Ok(Step {
-            info: scratch.small.info,
+            info: scratch.rows.factor.info,
             saturation: sat,
         })
     }

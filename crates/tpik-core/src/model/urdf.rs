@@ -79,18 +79,7 @@ pub fn actuated_joints(path: impl AsRef<Path>) -> Result<usize, UrdfError> {
     };
     let xml = std::fs::read_to_string(path).map_err(|e| fail("file", e.to_string()))?;
     let robot = urdf_rs::read_from_string(&xml).map_err(|e| fail("robot", e.to_string()))?;
-    Ok(robot
-        .joints
-        .iter()
-        .filter(|j| {
-            matches!(
-                j.joint_type,
-                urdf_rs::JointType::Revolute
-                    | urdf_rs::JointType::Continuous
-                    | urdf_rs::JointType::Prismatic
-            )
-        })
-        .count())
+    Ok(actuated(&robot))
 }
 
 /// Reads and checks a URDF file.
@@ -204,18 +193,7 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         frames: std::vec![robot.links[root].name.clone()],
         joints: Vec::new(),
     };
-    let actuated = robot
-        .joints
-        .iter()
-        .filter(|j| {
-            matches!(
-                j.joint_type,
-                urdf_rs::JointType::Revolute
-                    | urdf_rs::JointType::Continuous
-                    | urdf_rs::JointType::Prismatic
-            )
-        })
-        .count();
+    let actuated = actuated(&robot);
     if actuated != N - 6 {
         return Err(err(
             format!("robot \"{}\"", robot.name),
@@ -379,6 +357,22 @@ fn check_joint_types(xml: &str) -> Result<(), (String, String)> {
         }
     }
     Ok(())
+}
+
+/// The number of revolute, continuous and prismatic joints.
+fn actuated(robot: &urdf_rs::Robot) -> usize {
+    robot
+        .joints
+        .iter()
+        .filter(|j| {
+            matches!(
+                j.joint_type,
+                urdf_rs::JointType::Revolute
+                    | urdf_rs::JointType::Continuous
+                    | urdf_rs::JointType::Prismatic
+            )
+        })
+        .count()
 }
 
 fn finite3(v: &[f64; 3]) -> Option<[f64; 3]> {
