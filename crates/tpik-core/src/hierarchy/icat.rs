@@ -11,22 +11,18 @@
 //! `P`, `g` are the regularized spectral inverse of [`Spectral::Icat`]; each is a Cholesky
 //! solve unless the bell is active, and only then an eigen-decomposition.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
-use super::state::Coords;
 use super::{Solver, Step};
 use crate::linalg::dense::{axpy, col, col_mut, combine, dots, times};
 use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
-impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
-    /// Applies one iCAT level; `update_q` is false for the last level, whose `Q` nobody reads.
-    pub(super) fn icat<const M: usize>(
-        &mut self,
-        lv: &Coords<T, M, N>,
-        update_q: bool,
-    ) -> Result<Step<T>, Fail> {
-        let m = lv.m;
+impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R> {
+    /// Applies the iCAT level in the workspace; `update_q` is false for the last level,
+    /// whose `Q` nobody reads.
+    pub(super) fn icat(&mut self, update_q: bool) -> Result<Step<T>, Fail> {
+        let m = self.work.m;
         if m == 0 {
             return Ok(Step {
                 info: FactorInfo::none(),
@@ -38,45 +34,48 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             state,
             scratch,
             saturation,
+            work,
             ..
         } = self;
         let spectral = Spectral::Icat(params.reg);
         let d = state.d;
-        let xt = state.project(lv);
-        let mut sa = [T::zero(); M];
-        let mut a32 = [T::zero(); M];
-        let mut a2 = [T::zero(); M];
+        state.project(work);
+        let mut sa = [T::zero(); R];
+        let mut a32 = [T::zero(); R];
+        let mut a2 = [T::zero(); R];
         for i in 0..m {
-            let a = lv.a[i];
+            let a = work.a[i];
             sa[i] = a.sqrt();
             a32[i] = a * sa[i];
             a2[i] = a * a;
         }
-        let mut bt = xt;
         for i in 0..m {
-            for v in col_mut(&mut bt, i) {
+            let b = col_mut(&mut work.bt, i);
+            b.copy_from_slice(col(&work.xt, i));
+            for v in b {
                 *v *= sa[i];
             }
         }
+        let (xt, bt) = (&work.xt, &work.bt);
         // X̃#I u = B̃ᵀ g(B̃B̃ᵀ) (a^{3/2} ⊙ u), from one factorization of size min(m, d)
-        scratch.rows.factor_rows(&bt, m, d, spectral)?;
+        scratch.rows.factor_rows(bt, m, d, spectral)?;
         let mut info = scratch.rows.factor.info;
         let pinv = &scratch.rows;
-        let xi_times = |u: &[T; M]| pinv.pinv(&bt, m, d, &times(&a32, u, m));
+        let xi_times = |u: &[T; R]| pinv.pinv(bt, m, d, &times(&a32, u, m));
 
         // W e = X X#Q e
-        let we = if lv.first {
-            dots(&xt, &xi_times(&lv.e), m)
+        let we = if work.first {
+            dots(xt, &xi_times(&work.e), m)
         } else {
             let mat = &mut scratch.mat;
-            if let Some(c) = lv.identity {
+            if let Some(c) = work.identity {
                 // B̃ᵀB̃ = c²(I-K)ᵀ(I-K) = c²(I - K - Kᵀ + KᵀK)
                 let c2 = c * c;
                 state.normal(c2, c2 + params.eta, mat);
             } else {
                 state.normal(T::zero(), params.eta, mat);
                 for r in 0..m {
-                    let b = col(&bt, r);
+                    let b = col(bt, r);
                     for j in 0..d {
                         axpy(&mut col_mut(mat, j)[j..d], b[j], &b[j..d]);
                     }
@@ -84,34 +83,34 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             }
             scratch.factor.compute(mat, d, spectral)?;
             info.merge(&scratch.factor.info);
-            let v = combine(&xt, &times(&a2, &lv.e, m), m);
+            let v = combine(xt, &times(&a2, &work.e, m), m);
             let z = scratch.factor.apply(&v.into());
-            dots(&xt, &SVector::from(z), m)
+            dots(xt, &SVector::from(z), m)
         };
 
         let sat = if update_q {
             // X̃#I column by column; C̃ = (I - K) X̃#I
-            let mut xi = SMatrix::<T, N, M>::zeros();
             for c in 0..m {
-                let mut unit = [T::zero(); M];
+                let mut unit = [T::zero(); R];
                 unit[c] = T::one();
-                xi.set_column(c, &xi_times(&unit));
+                col_mut(&mut work.xi, c).copy_from_slice(xi_times(&unit).as_slice());
             }
-            let c = if lv.first {
-                xi
+            let c = if work.first {
+                &work.xi
             } else {
-                state.i_minus_k_cols(&xi, m)
+                state.i_minus_k_cols(&work.xi, m, &mut work.c);
+                &work.c
             };
             let mut delta = SVector::<T, N>::zeros();
             for i in 0..m {
-                axpy(delta.as_mut_slice(), we[i], col(&c, i));
+                axpy(delta.as_mut_slice(), we[i], col(c, i));
             }
             let sat = Self::add(state, saturation, state.expand(&delta));
-            state.update(&c, &xt, m);
+            state.update(c, &work.xt, m);
             sat
         } else {
             let delta = xi_times(&we);
-            let delta = if lv.first {
+            let delta = if work.first {
                 delta
             } else {
                 state.i_minus_k(&delta)

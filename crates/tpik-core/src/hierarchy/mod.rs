@@ -39,7 +39,7 @@ use crate::linalg::spectral::{Factor, FactorInfo, Fail, Spectral};
 use crate::regularization::Regularization;
 use crate::scalar::Real;
 use saturation::Saturation;
-use state::{Rows, State};
+use state::{State, Work};
 
 /// Which form of the recursion a [`Solver`] runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -177,11 +177,14 @@ impl<T: Real, const N: usize> RowPinv<T, N> {
     }
 }
 
-/// The task-priority solver for `N` degrees of freedom, recording up to `L` level reports.
-pub struct Solver<T: Real, const N: usize, const L: usize = 16> {
+/// The task-priority solver for `N` degrees of freedom, recording up to `L` level reports,
+/// with a workspace for levels of up to `R` active rows (`R >= N`; the least-priority level
+/// may have `N`).
+pub struct Solver<T: Real, const N: usize, const L: usize = 16, const R: usize = 32> {
     params: Params<T>,
     state: State<T, N>,
     scratch: Scratch<T, N>,
+    work: Work<T, N, R>,
     saturation: Option<Saturation<T, N>>,
     reports: [LevelReport<T>; L],
     levels: usize,
@@ -189,12 +192,14 @@ pub struct Solver<T: Real, const N: usize, const L: usize = 16> {
     error: Option<Error>,
 }
 
-impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
+impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R> {
     /// A solver ready for its first [`reset`](Self::reset).
     pub fn new(params: Params<T>) -> Self {
+        const { assert!(R >= N, "the solver's row capacity R must be at least N") };
         Self {
             params,
             state: State::new(),
+            work: Work::new(),
             scratch: Scratch {
                 mat: SMatrix::zeros(),
                 factor: Factor::new(),
@@ -281,15 +286,15 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             check_matrix(index, jacobian)?;
             check_activations(index, activation)?;
             check_vector(index, Input::Reference, reference)?;
-            let rows = Rows::gather(jacobian, activation, reference);
             let step = s
-                .state
-                .coords(&rows)
-                .and_then(|lv| match s.params.algorithm {
-                    Algorithm::Icat => s.icat(&lv, true),
-                    Algorithm::Paper => s.paper_rows(&rows, &lv),
+                .work
+                .gather(jacobian, activation, reference)
+                .and_then(|()| s.state.coords(&mut s.work))
+                .and_then(|()| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(true),
+                    Algorithm::Paper => s.paper_rows(),
                 });
-            s.finish_level(index, &rows, step)
+            s.finish_level(index, M, step)
         })
     }
 
@@ -307,59 +312,59 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             check_activation(index, 0, alpha)?;
             check_vector(index, Input::Reference, reference)?;
             let a = SVector::<T, M>::repeat(alpha);
-            let rows = Rows::gather(jacobian, &a, reference);
             let step = s
-                .state
-                .coords(&rows)
-                .and_then(|lv| match s.params.algorithm {
-                    Algorithm::Icat => s.icat(&lv, true),
-                    Algorithm::Paper => s.paper_equality(&lv, alpha, true),
+                .work
+                .gather(jacobian, &a, reference)
+                .and_then(|()| s.state.coords(&mut s.work))
+                .and_then(|()| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(true),
+                    Algorithm::Paper => s.paper_equality(alpha, true),
                 });
-            s.finish_level(index, &rows, step)
+            s.finish_level(index, M, step)
         })
     }
 
     /// A level assembled at run time, with the semantics of [`level`](Self::level).
-    pub fn level_rows<const R: usize>(
+    pub fn level_rows<const R2: usize>(
         &mut self,
-        rows: &LevelRows<T, N, R>,
+        rows: &LevelRows<T, N, R2>,
     ) -> Result<LevelReport<T>> {
         self.run(LevelKind::Inequality, rows.len, |s, index| {
             check_columns(index, rows)?;
             for r in 0..rows.len {
                 check_activation(index, r, rows.a[r])?;
             }
-            let gathered = Rows::from_level(rows, None);
             let step = s
-                .state
-                .coords(&gathered)
-                .and_then(|lv| match s.params.algorithm {
-                    Algorithm::Icat => s.icat(&lv, true),
-                    Algorithm::Paper => s.paper_rows(&gathered, &lv),
+                .work
+                .gather_level(rows, None)
+                .and_then(|()| s.state.coords(&mut s.work))
+                .and_then(|()| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(true),
+                    Algorithm::Paper => s.paper_rows(),
                 });
-            s.finish_level(index, &gathered, step)
+            s.finish_level(index, rows.len, step)
         })
     }
 
     /// A level assembled at run time, with the semantics of [`equality`](Self::equality): the
     /// rows' own activations are ignored for `alpha`.
-    pub fn equality_rows<const R: usize>(
+    pub fn equality_rows<const R2: usize>(
         &mut self,
-        rows: &LevelRows<T, N, R>,
+        rows: &LevelRows<T, N, R2>,
         alpha: T,
     ) -> Result<LevelReport<T>> {
         self.run(LevelKind::Equality, rows.len, |s, index| {
             check_columns(index, rows)?;
             check_activation(index, 0, alpha)?;
-            let gathered = Rows::from_level(rows, Some(alpha));
             let step = s
-                .state
-                .coords(&gathered)
-                .and_then(|lv| match s.params.algorithm {
-                    Algorithm::Icat => s.icat(&lv, true),
-                    Algorithm::Paper => s.paper_equality(&lv, alpha, true),
+                .work
+                .gather_level(rows, Some(alpha))
+                .and_then(|()| s.state.coords(&mut s.work))
+                .and_then(|()| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(true),
+                    Algorithm::Paper => s.paper_equality(alpha, true),
                 });
-            s.finish_level(index, &gathered, step)
+            s.finish_level(index, rows.len, step)
         })
     }
 
@@ -369,30 +374,37 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     pub fn least_priority(&mut self, weights: &SVector<T, N>) -> Result<LevelReport<T>> {
         let r = self.run(LevelKind::LeastPriority, N, |s, index| {
             check_vector(index, Input::Weights, weights)?;
-            let rows = Rows::<T, N, N>::weights(weights);
             // J = c·I acts in span(Z) only; other weights need their own directions
             let uniform = weights.iter().all(|w| *w == weights[0]);
-            let lv = if uniform {
-                Ok(s.state.identity_coords(weights[0]))
-            } else {
-                s.state.coords(&rows)
-            };
+            let gathered = s.work.gather_weights(weights);
+            let lv = gathered.and_then(|()| {
+                if uniform {
+                    s.state.identity_coords(weights[0], &mut s.work);
+                    Ok(())
+                } else {
+                    s.state.coords(&mut s.work)
+                }
+            });
             let free = if uniform && weights[0] != T::zero() {
                 N - s.state.d
             } else {
                 0
             };
             let step = lv
-                .and_then(|lv| match s.params.algorithm {
-                    Algorithm::Icat => s.icat(&lv, false),
-                    Algorithm::Paper => s.paper_equality(&lv, T::one(), false),
+                .and_then(|()| match s.params.algorithm {
+                    Algorithm::Icat => s.icat(false),
+                    Algorithm::Paper => s.paper_equality(T::one(), false),
                 })
                 .map(|mut step| {
                     // the directions no level constrained are free: full rank there
                     step.info.rank += free;
                     step
                 });
-            s.finish_level(index, &rows, step)
+            // the report reads the level's rows in full coordinates
+            if uniform && s.work.gather_weights(weights).is_err() {
+                return Err(Error::TooManyRows { capacity: R });
+            }
+            s.finish_level(index, N, step)
         });
         self.closed = true;
         r
@@ -433,20 +445,22 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     }
 
     /// Checks the new `ρ` and fills the level's report.
-    fn finish_level<const M: usize>(
+    fn finish_level(
         &mut self,
         index: usize,
-        rows: &Rows<T, M, N>,
+        given: usize,
         step: core::result::Result<Step<T>, Fail>,
     ) -> Result<LevelReport<T>> {
         let step = step.map_err(|f| match f {
             Fail::Overflow => Error::Overflow { level: index },
             Fail::NotConverged => Error::NotConverged { level: index },
+            Fail::Capacity => Error::TooManyRows { capacity: R },
         })?;
+        let rows = &self.work;
         if !self.state.rho.iter().all(|v| v.finite()) {
             return Err(Error::Overflow { level: index });
         }
-        let mut report = LevelReport::empty(index, LevelKind::Inequality, M);
+        let mut report = LevelReport::empty(index, LevelKind::Inequality, given);
         let jy = crate::linalg::dense::dots(&rows.jt, &self.state.rho, rows.m);
         let (mut req, mut ach, mut res) = (T::zero(), T::zero(), T::zero());
         for i in 0..rows.m {
@@ -471,7 +485,7 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     }
 
     /// Adds a level's increment to `ρ` through the saturation; returns the factor applied.
-    fn add(
+    pub(crate) fn add(
         state: &mut State<T, N>,
         saturation: &mut Option<Saturation<T, N>>,
         mut dy: SVector<T, N>,

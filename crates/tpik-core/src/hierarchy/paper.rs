@@ -12,27 +12,24 @@
 //! `Ĝᵢ`, as Casalino et al. (2012) and iCAT do. Equality levels, eq. (22), use the matrix form
 //! of the same pseudo-inverse, `(αX)^# = Xᵀ f(XXᵀ)` with `f` from [`Spectral::Paper`].
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
-use super::state::{Coords, Rows};
 use super::{Solver, Step};
-use crate::linalg::dense::{axpy, col, dot};
+use crate::linalg::dense::{axpy, col, col_mut, dot};
 use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
 
-impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
+impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R> {
     /// The active rows of a level, each its own priority, in order.
-    pub(super) fn paper_rows<const M: usize>(
-        &mut self,
-        rows: &Rows<T, M, N>,
-        lv: &Coords<T, M, N>,
-    ) -> Result<Step<T>, Fail> {
+    pub(super) fn paper_rows(&mut self) -> Result<Step<T>, Fail> {
         let Self {
             params,
             state,
             saturation,
+            work,
             ..
         } = self;
+        let (rows, lv) = (&*work, &*work);
         let reg = params.reg;
         let mut info = FactorInfo::none();
         let mut sat = T::one();
@@ -72,13 +69,8 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
     }
 
     /// An equality level with one activation `alpha` (eq. 22); `update_q` as in iCAT.
-    pub(super) fn paper_equality<const M: usize>(
-        &mut self,
-        lv: &Coords<T, M, N>,
-        alpha: T,
-        update_q: bool,
-    ) -> Result<Step<T>, Fail> {
-        let m = lv.m;
+    pub(super) fn paper_equality(&mut self, alpha: T, update_q: bool) -> Result<Step<T>, Fail> {
+        let m = self.work.m;
         if m == 0 {
             return Ok(Step {
                 info: FactorInfo::none(),
@@ -90,34 +82,41 @@ impl<T: Real, const N: usize, const L: usize> Solver<T, N, L> {
             state,
             scratch,
             saturation,
+            work,
             ..
         } = self;
-        let xt = state.project(lv);
-        let mut e = lv.e;
+        state.project(work);
+        let mut e = work.e;
         for v in e.iter_mut().take(m) {
             *v *= alpha;
         }
         // (αX)^# = Xᵀ K(XXᵀ), K the spectral function of eq. (17)
         let d = state.d;
+        let xt = &work.xt;
         scratch
             .rows
-            .factor_rows(&xt, m, d, Spectral::Paper(params.reg, alpha))?;
+            .factor_rows(xt, m, d, Spectral::Paper(params.reg, alpha))?;
         let pinv = &scratch.rows;
-        let pinv_times = |u: &[T; M]| pinv.pinv(&xt, m, d, u);
+        let pinv_times = |u: &[T; R]| pinv.pinv(xt, m, d, u);
         let sat = if update_q {
-            let mut gp = SMatrix::<T, N, M>::zeros();
             for c in 0..m {
-                let mut unit = [T::zero(); M];
+                let mut unit = [T::zero(); R];
                 unit[c] = T::one();
-                gp.set_column(c, &pinv_times(&unit));
+                col_mut(&mut work.xi, c).copy_from_slice(pinv_times(&unit).as_slice());
             }
-            let c = state.i_minus_k_cols(&gp, m);
+            state.i_minus_k_cols(&work.xi, m, &mut work.c);
             let mut delta = SVector::<T, N>::zeros();
             for i in 0..m {
-                axpy(delta.as_mut_slice(), e[i], col(&c, i));
+                axpy(delta.as_mut_slice(), e[i], col(&work.c, i));
             }
             let sat = Self::add(state, saturation, state.expand(&delta));
-            state.update(&c, &(xt * alpha), m);
+            // Q ← Q (I - (αX)^# αX): K += C̃ (α X̃)
+            for i in 0..m {
+                for v in col_mut(&mut work.bt, i).iter_mut().zip(col(&work.xt, i)) {
+                    *v.0 = *v.1 * alpha;
+                }
+            }
+            state.update(&work.c, &work.bt, m);
             sat
         } else {
             let delta = state.i_minus_k(&pinv_times(&e));

@@ -17,96 +17,108 @@ use crate::scalar::Real;
 /// Gram-Schmidt passes; 64ε is 1.4e-14 in f64).
 const NEW_DIRECTION: f64 = 64.0;
 
-/// The rows of a level that can influence the result: those with a non-zero activation.
-/// Rows with activation 0 contribute nothing to any term of either form (`XᵀA²` and `XᵀAX`
-/// vanish on them), so dropping them is exact. Rows are stored as the columns of `jt`.
-pub(crate) struct Rows<T, const M: usize, const N: usize> {
-    pub(crate) jt: SMatrix<T, N, M>,
-    pub(crate) a: [T; M],
-    pub(crate) x: [T; M],
+/// The solver's preallocated workspace for one level (capacity `R` rows, nothing zeroed per
+/// call: only the leading `m` columns are written and read).
+///
+/// `jt`, `a`, `x`: the level's rows that can influence the result, those with a non-zero
+/// activation (rows with activation 0 contribute nothing to any term of either form: `XᵀA²`
+/// and `XᵀAX` vanish on them, so dropping them is exact), stored as columns.
+/// `jc`, `e`: the same rows in the coordinates of `Z` (`Zᵀ jᵢᵀ`, after `Z` is extended to
+/// cover them) and their residuals `ẋ - Jρ`; `first` tells that no direction was constrained
+/// before the level (`Q = I`, so iCAT's `X#Q = X#I`); `identity` is `Some(c)` for the uniform
+/// least-priority level `J̃ = c·I_d`. `xt`, `bt`, `xi`, `c`: products of the level.
+pub(crate) struct Work<T, const N: usize, const R: usize> {
+    pub(crate) jt: SMatrix<T, N, R>,
+    pub(crate) a: [T; R],
+    pub(crate) x: [T; R],
     pub(crate) m: usize,
+    pub(crate) jc: SMatrix<T, N, R>,
+    pub(crate) e: [T; R],
+    pub(crate) first: bool,
+    pub(crate) identity: Option<T>,
+    pub(crate) xt: SMatrix<T, N, R>,
+    pub(crate) bt: SMatrix<T, N, R>,
+    pub(crate) xi: SMatrix<T, N, R>,
+    pub(crate) c: SMatrix<T, N, R>,
 }
 
-impl<T: Real, const M: usize, const N: usize> Rows<T, M, N> {
-    /// Gathers the rows whose activation `a[i]` is positive.
-    pub(crate) fn gather(j: &SMatrix<T, M, N>, a: &SVector<T, M>, x: &SVector<T, M>) -> Self {
-        let mut rows = Self {
+impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
+    pub(crate) fn new() -> Self {
+        Self {
             jt: SMatrix::zeros(),
-            a: [T::zero(); M],
-            x: [T::zero(); M],
+            a: [T::zero(); R],
+            x: [T::zero(); R],
             m: 0,
-        };
+            jc: SMatrix::zeros(),
+            e: [T::zero(); R],
+            first: true,
+            identity: None,
+            xt: SMatrix::zeros(),
+            bt: SMatrix::zeros(),
+            xi: SMatrix::zeros(),
+            c: SMatrix::zeros(),
+        }
+    }
+
+    fn push(&mut self, row: impl Fn(usize) -> T, a: T, x: T) -> Result<(), Fail> {
+        if self.m >= R {
+            return Err(Fail::Capacity);
+        }
+        for (c, d) in col_mut(&mut self.jt, self.m).iter_mut().enumerate() {
+            *d = row(c);
+        }
+        self.a[self.m] = a;
+        self.x[self.m] = x;
+        self.m += 1;
+        Ok(())
+    }
+
+    /// Gathers the rows of a typed level whose activation is positive.
+    pub(crate) fn gather<const M: usize>(
+        &mut self,
+        j: &SMatrix<T, M, N>,
+        a: &SVector<T, M>,
+        x: &SVector<T, M>,
+    ) -> Result<(), Fail> {
+        self.m = 0;
         for r in 0..M {
             if a[r] > T::zero() {
-                let k = rows.m;
-                let dst = col_mut(&mut rows.jt, k);
-                for (c, d) in dst.iter_mut().enumerate() {
-                    *d = j[(r, c)];
-                }
-                rows.a[k] = a[r];
-                rows.x[k] = x[r];
-                rows.m += 1;
+                self.push(|c| j[(r, c)], a[r], x[r])?;
             }
         }
-        rows
+        Ok(())
     }
-}
 
-impl<T: Real, const M: usize, const N: usize> Rows<T, M, N> {
     /// Gathers the active rows of a run-time level (every row at `alpha` when given).
-    pub(crate) fn from_level(level: &super::LevelRows<T, N, M>, alpha: Option<T>) -> Self {
-        let mut rows = Self {
-            jt: SMatrix::zeros(),
-            a: [T::zero(); M],
-            x: [T::zero(); M],
-            m: 0,
-        };
+    pub(crate) fn gather_level<const R2: usize>(
+        &mut self,
+        level: &super::LevelRows<T, N, R2>,
+        alpha: Option<T>,
+    ) -> Result<(), Fail> {
+        self.m = 0;
         for r in 0..level.len {
             let a = alpha.unwrap_or(level.a[r]);
             if a > T::zero() {
-                let k = rows.m;
-                col_mut(&mut rows.jt, k).copy_from_slice(col(&level.jt, r));
-                rows.a[k] = a;
-                rows.x[k] = level.x[r];
-                rows.m += 1;
+                self.push(|c| level.jt[(c, r)], a, level.x[r])?;
             }
         }
-        rows
+        Ok(())
     }
-}
 
-impl<T: Real, const N: usize> Rows<T, N, N> {
     /// The rows `w_i e_iᵀ` of a least-priority level `min ‖diag(w) y‖²` (zero weights dropped).
-    pub(crate) fn weights(w: &SVector<T, N>) -> Self {
-        let mut rows = Self {
-            jt: SMatrix::zeros(),
-            a: [T::zero(); N],
-            x: [T::zero(); N],
-            m: 0,
-        };
+    pub(crate) fn gather_weights(&mut self, w: &SVector<T, N>) -> Result<(), Fail> {
+        self.m = 0;
         for i in 0..N {
             if w[i] != T::zero() {
-                let k = rows.m;
-                rows.jt[(i, k)] = w[i];
-                rows.a[k] = T::one();
-                rows.m += 1;
+                self.push(
+                    |c| if c == i { w[i] } else { T::zero() },
+                    T::one(),
+                    T::zero(),
+                )?;
             }
         }
-        rows
+        Ok(())
     }
-}
-
-/// A level in the coordinates of `Z`: `jc` holds `Zᵀ jᵢᵀ` (column `i` for row `i`), `e` the
-/// residual `ẋ - Jρ`, and `first` tells that no direction was constrained before it
-/// (`Q = I`, so iCAT's `X#Q = X#I`).
-pub(crate) struct Coords<T, const M: usize, const N: usize> {
-    pub(crate) jc: SMatrix<T, N, M>,
-    pub(crate) a: [T; M],
-    pub(crate) e: [T; M],
-    pub(crate) m: usize,
-    pub(crate) first: bool,
-    /// `Some(c)` when `J̃ = c·I_d` (the uniform least-priority level, activations 1).
-    pub(crate) identity: Option<T>,
 }
 
 /// `ρ` (the velocity so far) and `Q = I - Z K Zᵀ` (what the levels above leave free), eq. (20).
@@ -182,76 +194,55 @@ impl<T: Real, const N: usize> State<T, N> {
     }
 
     /// The level's rows in coordinates, `Z` extended to cover them.
-    pub(crate) fn coords<const M: usize>(
-        &mut self,
-        rows: &Rows<T, M, N>,
-    ) -> Result<Coords<T, M, N>, Fail> {
-        let first = self.d == 0;
-        let mut jc = SMatrix::<T, N, M>::zeros();
-        for i in 0..rows.m {
-            let c = self.extend(col(&rows.jt, i))?;
-            col_mut(&mut jc, i).copy_from_slice(&c);
+    pub(crate) fn coords<const R: usize>(&mut self, w: &mut Work<T, N, R>) -> Result<(), Fail> {
+        w.first = self.d == 0;
+        w.identity = None;
+        for i in 0..w.m {
+            let c = self.extend(col(&w.jt, i))?;
+            col_mut(&mut w.jc, i).copy_from_slice(&c);
+            w.e[i] = w.x[i] - dot(col(&w.jt, i), self.rho.as_slice());
         }
-        let mut e = rows.x;
-        for (i, ei) in e.iter_mut().enumerate().take(rows.m) {
-            *ei -= dot(col(&rows.jt, i), self.rho.as_slice());
-        }
-        Ok(Coords {
-            jc,
-            a: rows.a,
-            e,
-            m: rows.m,
-            first,
-            identity: None,
-        })
+        Ok(())
     }
 
     /// The least-priority level `J = c·I` in coordinates: its rows outside `span(Z)` see
     /// `Q = I` and a zero residual (`ρ ∈ span(Z)`), so they contribute nothing; inside, it is
-    /// `J̃ = c·I_d` with residual `-c Zᵀρ`.
-    pub(crate) fn identity_coords(&self, c: T) -> Coords<T, N, N> {
+    /// `J̃ = c·I_d` with residual `-c Zᵀρ` (needs `R ≥ N`).
+    pub(crate) fn identity_coords<const R: usize>(&self, c: T, w: &mut Work<T, N, R>) {
         let d = self.d;
-        let mut jc = SMatrix::<T, N, N>::zeros();
-        let mut e = [T::zero(); N];
-        for (i, ei) in e.iter_mut().enumerate().take(d) {
-            jc[(i, i)] = c;
-            *ei = -c * dot(col(&self.z, i), self.rho.as_slice());
+        for i in 0..d {
+            let jci = col_mut(&mut w.jc, i);
+            jci.fill(T::zero());
+            jci[i] = c;
+            w.e[i] = -c * dot(col(&self.z, i), self.rho.as_slice());
+            w.a[i] = T::one();
         }
-        Coords {
-            jc,
-            a: [T::one(); N],
-            e,
-            m: d,
-            first: false,
-            identity: Some(c),
-        }
+        w.m = d;
+        w.first = false;
+        w.identity = Some(c);
     }
 
-    /// `X̃ = J̃ (I - K)`: the rows of `X = JQ` in coordinates (`x̃ᵢ = cᵢ - Kᵀcᵢ`).
-    pub(crate) fn project<const M: usize>(&self, lv: &Coords<T, M, N>) -> SMatrix<T, N, M> {
-        if lv.first {
-            return lv.jc;
-        }
-        if let Some(c) = lv.identity {
-            // x̃ᵢ = c (eᵢ - Kᵀeᵢ): the rows of c (I - K)
-            let mut xt = SMatrix::<T, N, M>::zeros();
-            for i in 0..self.d {
-                for a in 0..self.d {
-                    xt[(a, i)] = -c * self.k[(i, a)];
+    /// `X̃ = J̃ (I - K)` into `w.xt`: the rows of `X = JQ` in coordinates (`x̃ᵢ = cᵢ - Kᵀcᵢ`).
+    pub(crate) fn project<const R: usize>(&self, w: &mut Work<T, N, R>) {
+        let d = self.d;
+        for i in 0..w.m {
+            let x = col_mut(&mut w.xt, i);
+            x.copy_from_slice(col(&w.jc, i));
+            if w.first {
+                continue;
+            }
+            if let Some(c) = w.identity {
+                // x̃ᵢ = c (eᵢ - Kᵀeᵢ): the rows of c (I - K)
+                for (a, xa) in x.iter_mut().enumerate().take(d) {
+                    *xa -= c * self.k[(i, a)];
                 }
-                xt[(i, i)] += c;
-            }
-            return xt;
-        }
-        let mut xt = lv.jc;
-        for i in 0..lv.m {
-            let c = col(&lv.jc, i);
-            let x = col_mut(&mut xt, i);
-            for (a, xa) in x.iter_mut().enumerate().take(self.d) {
-                *xa -= dot(col(&self.k, a), c);
+            } else {
+                let jc = col(&w.jc, i);
+                for (a, xa) in x.iter_mut().enumerate().take(d) {
+                    *xa -= dot(col(&self.k, a), jc);
+                }
             }
         }
-        xt
     }
 
     /// `c - Kᵀc`: one row of `X = JQ` in coordinates.
@@ -279,18 +270,21 @@ impl<T: Real, const N: usize> State<T, N> {
         out
     }
 
-    /// `(I - K) C` for the leading `m` columns of `c`.
-    pub(crate) fn i_minus_k_cols<const M: usize>(
+    /// `dst ← (I - K) src` for the leading `m` columns.
+    pub(crate) fn i_minus_k_cols<const R: usize>(
         &self,
-        c: &SMatrix<T, N, M>,
+        src: &SMatrix<T, N, R>,
         m: usize,
-    ) -> SMatrix<T, N, M> {
-        let mut out = *c;
+        dst: &mut SMatrix<T, N, R>,
+    ) {
         for j in 0..m {
-            let v = self.i_minus_k(&c.column(j).into_owned());
-            out.set_column(j, &v);
+            let s = col(src, j);
+            let out = col_mut(dst, j);
+            out.copy_from_slice(s);
+            for b in 0..self.d {
+                axpy(out, -s[b], col(&self.k, b));
+            }
         }
-        out
     }
 
     /// The lower triangle of `u (I - K - Kᵀ) + w KᵀK` (`d×d`) into `out`: `η KᵀK` is

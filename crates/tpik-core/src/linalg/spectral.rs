@@ -128,6 +128,8 @@ enum Mode {
 pub(crate) enum Fail {
     Overflow,
     NotConverged,
+    /// More active rows than the solver's workspace holds.
+    Capacity,
 }
 
 /// A factorization of a `k×k` PSD matrix (`k <= K`) that applies `f(S)` to vectors.
