@@ -78,8 +78,7 @@ pub fn actuated_joints(path: impl AsRef<Path>) -> Result<usize, UrdfError> {
         message,
     };
     let xml = std::fs::read_to_string(path).map_err(|e| fail("file", e.to_string()))?;
-    let robot = urdf_rs::read_from_string(&xml).map_err(|e| fail("robot", e.to_string()))?;
-    Ok(actuated(&robot))
+    Ok(actuated(&read(&xml, &file)?))
 }
 
 /// Reads and checks a URDF file.
@@ -108,15 +107,7 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         field: field.into(),
         message,
     };
-    check_joint_types(xml).map_err(|(name, kind)| {
-        err(
-            format!("joint \"{name}\""),
-            "type",
-            format!("unknown joint type \"{kind}\" (URDF has revolute, continuous, prismatic, fixed, floating, planar)"),
-        )
-    })?;
-    let robot =
-        urdf_rs::read_from_string(xml).map_err(|e| err("robot".into(), "", e.to_string()))?;
+    let robot = read(xml, file)?;
     let mut links: HashMap<&str, usize> = HashMap::new();
     for (i, link) in robot.links.iter().enumerate() {
         if links.insert(link.name.as_str(), i).is_some() {
@@ -323,6 +314,26 @@ pub fn parse<T: Real, const N: usize, const F: usize>(
         .complete()
         .map_err(|e| err("robot".into(), "joint", e.to_string()))?;
     Ok((model, names))
+}
+
+/// Parses URDF text, naming the joint whose type URDF does not define.
+fn read(xml: &str, file: &str) -> Result<urdf_rs::Robot, UrdfError> {
+    let err = |element: String, field: &str, message: String| UrdfError {
+        file: file.into(),
+        element,
+        field: field.into(),
+        message,
+    };
+    check_joint_types(xml).map_err(|(name, kind)| {
+        err(
+            format!("joint \"{name}\""),
+            "type",
+            format!(
+                "unknown joint type \"{kind}\" (URDF has revolute, continuous, prismatic, fixed, floating, planar)"
+            ),
+        )
+    })?;
+    urdf_rs::read_from_string(xml).map_err(|e| err("robot".into(), "", e.to_string()))
 }
 
 /// Finds a `<joint>` whose `type` attribute URDF does not define, before the XML parser
