@@ -129,3 +129,45 @@ def test_errors_name_the_argument():
     with pytest.raises(ValueError, match="overflow"):
         big.add_level(np.eye(4) * 1e200, np.ones(4), np.ones(4))
         big.solve()
+
+
+def test_any_memory_layout_reads_the_same():
+    rng = np.random.default_rng(5)
+    levels = random_levels(rng, 6, [3, 2])
+    expected = reference.icat(levels, 6, 1e-3, 1e-4, 1.0)
+    wide = [(np.repeat(j, 2, axis=1), np.repeat(a, 2), np.repeat(x, 2)) for j, a, x in levels]
+    for layout in (
+        lambda j, a, x: (np.asfortranarray(j), a, x),
+        lambda j, a, x: (np.ascontiguousarray(j.T).T, a[::-1][::-1], x),
+    ):
+        h = tpik.Hierarchy(6)
+        for j, a, x in levels:
+            h.add_level(*layout(j, a, x))
+        assert rel(h.solve(), expected) < 1e-9
+    h = tpik.Hierarchy(6)
+    for j, a, x in wide:  # every other column and entry: strided views
+        h.add_level(j[:, ::2], a[::2], x[::2])
+    assert rel(h.solve(), expected) < 1e-9
+
+
+def test_a_rejected_level_leaves_the_hierarchy_as_it_was():
+    rng = np.random.default_rng(6)
+    (j0, a0, x0), (j1, a1, x1) = random_levels(rng, 5, [3, 2])
+    h = tpik.Hierarchy(5)
+    h.add_level(j0, a0, x0)
+    before = h.solve()
+    bad_x = x1.copy()
+    bad_x[1] = np.inf
+    for args in ((j1, a1, bad_x), (j1, a1, x1[:1]), (j1, np.array([0.5, 2.0]), x1)):
+        with pytest.raises(ValueError):
+            h.add_level(*args)
+        assert len(h) == 1
+        np.testing.assert_array_equal(h.solve(), before)
+    with pytest.raises(ValueError):
+        h.add_equality(j1, bad_x)
+    with pytest.raises(ValueError):
+        h.add_least_priority(np.array([1.0, np.nan, 1.0, 1.0, 1.0]))
+    assert len(h) == 1
+    np.testing.assert_array_equal(h.solve(), before)
+    h.add_level(j1, a1, x1)
+    assert rel(h.solve(), reference.icat([(j0, a0, x0), (j1, a1, x1)], 5, 1e-3, 1e-4, 1.0)) < 1e-9

@@ -1,6 +1,9 @@
 //! Reading numpy arguments, with errors that name the argument and what was expected.
 
-use numpy::{PyArrayDescrMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray, PyArrayDescrMethods, PyArrayMethods, PyReadonlyArray, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 
@@ -28,38 +31,86 @@ fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str, ndim: usize) -> PyResul
     Ok(())
 }
 
-/// A float64 vector of length `len` (any length when `None`).
-pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
-    float_array(obj, name, 1)?;
-    let a: PyReadonlyArray1<f64> = obj.extract()?;
-    let v: Vec<f64> = a.as_array().iter().copied().collect();
-    if let Some(n) = len
-        && v.len() != n
+/// Appends the entries of a float64 array (row-major) to `out`; returns its shape. The common
+/// case, a C-contiguous float64 ndarray of the right dimension, is one type check and one copy;
+/// anything else gets `float_array`'s diagnosis.
+fn extend<D: numpy::ndarray::Dimension>(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    out: &mut Vec<f64>,
+) -> PyResult<Vec<usize>> {
+    if let Ok(a) = obj.cast::<PyArray<f64, D>>() {
+        // SAFETY: the slice is copied at once, with the GIL held throughout (`Bound`). Rust
+        // code can hold a mutable view of a numpy array only under the GIL (rust-numpy's
+        // `PyReadwriteArray` is tied to it), so none exists while this function runs; this
+        // skips the borrow-tracking round trip (~80 ns per array) and nothing else.
+        // `as_slice` also accepts Fortran order, whose memory is not row-major.
+        if a.is_c_contiguous()
+            && let Ok(s) = unsafe { a.as_slice() }
+        {
+            out.extend_from_slice(s);
+            return Ok(a.shape().to_vec());
+        }
+    }
+    let ro: PyReadonlyArray<f64, D> = match obj.cast::<PyArray<f64, D>>() {
+        Ok(a) => a
+            .try_readonly()
+            .map_err(|e| value(format!("`{name}` cannot be read: {e}")))?,
+        Err(_) => {
+            float_array(obj, name, D::NDIM.unwrap_or(0))?;
+            obj.extract()?
+        }
+    };
+    out.extend(ro.as_array().iter().copied());
+    Ok(ro.shape().to_vec())
+}
+
+/// Appends a float64 vector of length `len` (any length when `None`) to `out`; returns its
+/// length. On error `out` is as it was.
+pub(crate) fn vector_into(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    len: Option<usize>,
+    out: &mut Vec<f64>,
+) -> PyResult<usize> {
+    let start = out.len();
+    let n = extend::<numpy::Ix1>(obj, name, out)?[0];
+    if let Some(want) = len
+        && n != want
     {
+        out.truncate(start);
         return Err(value(format!(
-            "`{name}` must have shape ({n},), got ({},)",
-            v.len()
+            "`{name}` must have shape ({want},), got ({n},)"
         )));
     }
+    Ok(n)
+}
+
+/// A float64 vector of length `len` (any length when `None`).
+pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
+    let mut v = Vec::new();
+    vector_into(obj, name, len, &mut v)?;
     Ok(v)
 }
 
-/// A float64 matrix with `cols` columns, row-major, and its row count.
-pub(crate) fn matrix(
+/// Appends a float64 matrix with `cols` columns, row-major, to `out`; returns its row count.
+/// On error `out` is as it was.
+pub(crate) fn matrix_into(
     obj: &Bound<'_, PyAny>,
     name: &str,
     cols: usize,
-) -> PyResult<(Vec<f64>, usize)> {
-    float_array(obj, name, 2)?;
-    let a: PyReadonlyArray2<f64> = obj.extract()?;
-    let view = a.as_array();
-    let (r, c) = view.dim();
+    out: &mut Vec<f64>,
+) -> PyResult<usize> {
+    let start = out.len();
+    let shape = extend::<numpy::Ix2>(obj, name, out)?;
+    let (r, c) = (shape[0], shape[1]);
     if c != cols {
+        out.truncate(start);
         return Err(value(format!(
             "`{name}` must have shape (m, {cols}), got ({r}, {c})"
         )));
     }
-    Ok((view.iter().copied().collect(), r))
+    Ok(r)
 }
 
 /// A 4×4 homogeneous transform as an isometry (its rotation block must be a rotation).

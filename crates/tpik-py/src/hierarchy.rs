@@ -7,7 +7,7 @@ use pyo3::types::PyAny;
 
 use tpik_core::{LevelKind, LevelRows, Params, Solver};
 
-use crate::arrays::{matrix, vector};
+use crate::arrays::{matrix_into, vector, vector_into};
 use crate::dispatch::{MAX_DOF, dispatch};
 use crate::errors::{core, value};
 
@@ -103,12 +103,12 @@ enum Kind {
     LeastPriority,
 }
 
+/// A level's place in the hierarchy's pool of numbers: `J` (row-major `m × n`), then the
+/// activations (`m`), then the references (`m`); the least-priority level holds its `n`
+/// weights.
 #[derive(Clone, Debug)]
 struct Level {
-    /// Row-major `m × n`.
-    j: Vec<f64>,
-    a: Vec<f64>,
-    x: Vec<f64>,
+    at: usize,
     m: usize,
     kind: Kind,
 }
@@ -116,6 +116,7 @@ struct Level {
 trait DynSolver: Send + Sync {
     fn solve(
         &mut self,
+        pool: &[f64],
         levels: &[Level],
         bounds: Option<&(Vec<f64>, Vec<f64>, f64)>,
     ) -> tpik_core::Result<Vec<f64>>;
@@ -130,6 +131,7 @@ struct Typed<const N: usize> {
 impl<const N: usize> DynSolver for Typed<N> {
     fn solve(
         &mut self,
+        pool: &[f64],
         levels: &[Level],
         bounds: Option<&(Vec<f64>, Vec<f64>, f64)>,
     ) -> tpik_core::Result<Vec<f64>> {
@@ -145,13 +147,15 @@ impl<const N: usize> DynSolver for Typed<N> {
         for l in levels {
             if let Kind::LeastPriority = l.kind {
                 self.solver
-                    .least_priority(&SVector::from_column_slice(&l.x))?;
+                    .least_priority(&SVector::from_column_slice(&pool[l.at..l.at + N]))?;
                 continue;
             }
+            let (j, ax) = pool[l.at..l.at + l.m * (N + 2)].split_at(l.m * N);
+            let (a, x) = ax.split_at(l.m);
             self.rows.clear();
             for r in 0..l.m {
-                let row = SVector::<f64, N>::from_column_slice(&l.j[r * N..(r + 1) * N]);
-                self.rows.push(&row, l.a[r], l.x[r])?;
+                let row = SVector::<f64, N>::from_column_slice(&j[r * N..(r + 1) * N]);
+                self.rows.push(&row, a[r], x[r])?;
             }
             match l.kind {
                 Kind::Equality(alpha) => self.solver.equality_rows(&self.rows, alpha)?,
@@ -182,12 +186,19 @@ pub struct Hierarchy {
     algorithm: &'static str,
     params: Params<f64>,
     levels: Vec<Level>,
+    /// Every level's numbers, in order (kept allocated across `clear`).
+    pool: Vec<f64>,
     bounds: Option<(Vec<f64>, Vec<f64>, f64)>,
     solver: Box<dyn DynSolver>,
 }
 
 impl Hierarchy {
-    fn push(&mut self, level: Level) -> PyResult<()> {
+    /// Appends a level whose numbers `read` appends to the pool (returning its row count
+    /// and kind); on any error the hierarchy is as it was.
+    fn push(
+        &mut self,
+        read: impl FnOnce(&mut Vec<f64>) -> PyResult<(usize, Kind)>,
+    ) -> PyResult<()> {
         if self.levels.len() >= MAX_LEVELS {
             return Err(value(format!(
                 "a hierarchy holds at most {MAX_LEVELS} levels"
@@ -204,9 +215,29 @@ impl Hierarchy {
                 "the least-priority level must be the last: call clear() to start again",
             ));
         }
-        self.levels.push(level);
-        Ok(())
+        let at = self.pool.len();
+        match read(&mut self.pool) {
+            Ok((m, kind)) => {
+                self.levels.push(Level { at, m, kind });
+                Ok(())
+            }
+            Err(e) => {
+                self.pool.truncate(at);
+                Err(e)
+            }
+        }
     }
+}
+
+/// Appends a level's `jacobian` (m, n) to the pool; returns m (at most `MAX_ROWS`).
+fn rows(jacobian: &Bound<'_, PyAny>, n: usize, pool: &mut Vec<f64>) -> PyResult<usize> {
+    let m = matrix_into(jacobian, "jacobian", n, pool)?;
+    if m > MAX_ROWS {
+        return Err(value(format!(
+            "`jacobian` has {m} rows, a level holds at most {MAX_ROWS}"
+        )));
+    }
+    Ok(m)
 }
 
 fn check_finite(name: &str, v: &[f64], cols: usize) -> PyResult<()> {
@@ -255,6 +286,7 @@ impl Hierarchy {
             algorithm,
             params,
             levels: Vec::with_capacity(MAX_LEVELS),
+            pool: Vec::new(),
             bounds: None,
             solver,
         })
@@ -270,29 +302,23 @@ impl Hierarchy {
         activation: &Bound<'_, PyAny>,
         reference: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let (j, m) = matrix(jacobian, "jacobian", self.n)?;
-        let a = vector(activation, "activation", Some(m))?;
-        let x = vector(reference, "reference", Some(m))?;
-        if m > MAX_ROWS {
-            return Err(value(format!(
-                "`jacobian` has {m} rows, a level holds at most {MAX_ROWS}"
-            )));
-        }
-        check_finite("jacobian", &j, self.n)?;
-        check_finite("activation", &a, 1)?;
-        check_finite("reference", &x, 1)?;
-        if let Some(i) = a.iter().position(|v| !(0.0..=1.0).contains(v)) {
-            return Err(value(format!(
-                "`activation`[{i}] = {} is outside [0, 1]",
-                a[i]
-            )));
-        }
-        self.push(Level {
-            j,
-            a,
-            x,
-            m,
-            kind: Kind::Rows,
+        let n = self.n;
+        self.push(|pool| {
+            let at = pool.len();
+            let m = rows(jacobian, n, pool)?;
+            vector_into(activation, "activation", Some(m), pool)?;
+            vector_into(reference, "reference", Some(m), pool)?;
+            let (j, ax) = pool[at..].split_at(m * n);
+            check_finite("jacobian", j, n)?;
+            check_finite("activation", &ax[..m], 1)?;
+            check_finite("reference", &ax[m..], 1)?;
+            if let Some(i) = ax[..m].iter().position(|v| !(0.0..=1.0).contains(v)) {
+                return Err(value(format!(
+                    "`activation`[{i}] = {} is outside [0, 1]",
+                    ax[i]
+                )));
+            }
+            Ok((m, Kind::Rows))
         })
     }
 
@@ -305,38 +331,30 @@ impl Hierarchy {
         reference: &Bound<'_, PyAny>,
         alpha: f64,
     ) -> PyResult<()> {
-        let (j, m) = matrix(jacobian, "jacobian", self.n)?;
-        let x = vector(reference, "reference", Some(m))?;
-        if m > MAX_ROWS {
-            return Err(value(format!(
-                "`jacobian` has {m} rows, a level holds at most {MAX_ROWS}"
-            )));
-        }
-        check_finite("jacobian", &j, self.n)?;
-        check_finite("reference", &x, 1)?;
         if !(0.0..=1.0).contains(&alpha) {
             return Err(value(format!("`alpha` = {alpha} is outside [0, 1]")));
         }
-        self.push(Level {
-            j,
-            a: vec![alpha; m],
-            x,
-            m,
-            kind: Kind::Equality(alpha),
+        let n = self.n;
+        self.push(|pool| {
+            let at = pool.len();
+            let m = rows(jacobian, n, pool)?;
+            pool.resize(at + m * (n + 1), alpha);
+            vector_into(reference, "reference", Some(m), pool)?;
+            check_finite("jacobian", &pool[at..at + m * n], n)?;
+            check_finite("reference", &pool[at + m * (n + 1)..], 1)?;
+            Ok((m, Kind::Equality(alpha)))
         })
     }
 
     /// Adds the least-priority level, min ‖diag(weights) y‖² (eq. 24 with weights [0; 1]
     /// minimizes only the vehicle velocities). It must be the last level.
     fn add_least_priority(&mut self, weights: &Bound<'_, PyAny>) -> PyResult<()> {
-        let w = vector(weights, "weights", Some(self.n))?;
-        check_finite("weights", &w, 1)?;
-        self.push(Level {
-            j: Vec::new(),
-            a: Vec::new(),
-            x: w,
-            m: 0,
-            kind: Kind::LeastPriority,
+        let n = self.n;
+        self.push(|pool| {
+            let at = pool.len();
+            vector_into(weights, "weights", Some(n), pool)?;
+            check_finite("weights", &pool[at..], 1)?;
+            Ok((0, Kind::LeastPriority))
         })
     }
 
@@ -374,7 +392,7 @@ impl Hierarchy {
     fn solve<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let y = self
             .solver
-            .solve(&self.levels, self.bounds.as_ref())
+            .solve(&self.pool, &self.levels, self.bounds.as_ref())
             .map_err(core)?;
         Ok(PyArray1::from_vec(py, y))
     }
@@ -382,6 +400,7 @@ impl Hierarchy {
     /// Removes every level (bounds stay).
     fn clear(&mut self) {
         self.levels.clear();
+        self.pool.clear();
     }
 
     /// Each level's diagnostics from the last `solve`.
