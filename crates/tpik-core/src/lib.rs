@@ -15,6 +15,7 @@
 //! - [`model`]: the vehicle-manipulator kinematic model (frames, Jacobians, manipulability);
 //! - [`tasks`]: the task library (section 3.1 and generic objectives);
 //! - [`controller`]: the kinematic control layer: a stack of tasks solved from the state.
+//! - `dynamic` (feature `config`): robots and controllers whose size is chosen at run time.
 #![no_std]
 #![warn(missing_docs)]
 
@@ -22,6 +23,8 @@ pub mod activation;
 #[cfg(feature = "config")]
 pub mod config;
 pub mod controller;
+#[cfg(feature = "config")]
+pub mod dynamic;
 pub mod error;
 pub mod hierarchy;
 pub(crate) mod linalg;

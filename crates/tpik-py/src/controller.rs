@@ -1,6 +1,5 @@
 //! `tpik.Controller`: the kinematic control layer, from a stack file or Python tasks.
 
-use nalgebra::Vector6;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
@@ -8,81 +7,13 @@ use pyo3::types::PyAny;
 use tpik_core::config::{
     AlgorithmConfig, LeastPriorityConfig, LevelConfig, SolverConfig, StackConfig, VelocityLimits,
 };
-use tpik_core::controller::{Controller as CoreController, Input};
+use tpik_core::dynamic::{self, AnyController, StepInfo};
 
 use crate::arrays::{pose, vector};
-use crate::errors::{core, display, value};
+use crate::errors::{display, value};
 use crate::hierarchy::LevelReport;
-use crate::robot::{FRAMES, Robot};
+use crate::robot::Robot;
 use crate::tasks::Task;
-
-/// What `step` produced, and what each task reported.
-pub(crate) struct StepOut {
-    pub(crate) y: Vec<f64>,
-    pub(crate) vehicle_reference: [f64; 6],
-    pub(crate) coordinated: bool,
-}
-
-pub(crate) trait DynController: Send + Sync {
-    fn step(
-        &mut self,
-        q: &[f64],
-        vehicle: nalgebra::Isometry3<f64>,
-        object: nalgebra::Isometry3<f64>,
-        v: Option<[f64; 6]>,
-        time: f64,
-    ) -> tpik_core::Result<StepOut>;
-    fn states(&self) -> Vec<(f64, f64)>;
-    fn reports(&self) -> Vec<LevelReport>;
-}
-
-pub(crate) struct TypedController<const N: usize> {
-    pub(crate) controller: CoreController<f64, N, FRAMES, 12, 16>,
-}
-
-impl<const N: usize> DynController for TypedController<N> {
-    fn step(
-        &mut self,
-        q: &[f64],
-        vehicle: nalgebra::Isometry3<f64>,
-        object: nalgebra::Isometry3<f64>,
-        v: Option<[f64; 6]>,
-        time: f64,
-    ) -> tpik_core::Result<StepOut> {
-        let out = self.controller.step(&Input {
-            q,
-            vehicle,
-            object,
-            vehicle_velocity: v.map(|v| Vector6::from_column_slice(&v)),
-            time,
-        })?;
-        let mut vehicle_reference = [0.0; 6];
-        vehicle_reference.copy_from_slice(out.vehicle_reference.as_slice());
-        Ok(StepOut {
-            y: out.y.iter().copied().collect(),
-            vehicle_reference,
-            coordinated: out.coordinated,
-        })
-    }
-
-    fn states(&self) -> Vec<(f64, f64)> {
-        (0..self.controller.task_count())
-            .map(|i| {
-                self.controller
-                    .task_state(i)
-                    .map_or((0.0, 0.0), |s| (s.value, s.activation))
-            })
-            .collect()
-    }
-
-    fn reports(&self) -> Vec<LevelReport> {
-        self.controller
-            .reports()
-            .iter()
-            .map(LevelReport::from)
-            .collect()
-    }
-}
 
 /// One task's report after a step.
 #[pyclass(module = "tpik._tpik", get_all, frozen)]
@@ -111,10 +42,10 @@ impl TaskState {
 /// Python tasks (`Controller(robot, levels)`).
 #[pyclass(module = "tpik._tpik")]
 pub struct Controller {
-    inner: Box<dyn DynController>,
+    inner: Box<dyn AnyController>,
     names: Vec<String>,
     n: usize,
-    last: Option<StepOut>,
+    last: Option<StepInfo>,
 }
 
 fn names_of(stack: &StackConfig) -> Vec<String> {
@@ -249,13 +180,14 @@ impl Controller {
         if !time.is_finite() {
             return Err(value("`time` must be finite"));
         }
-        let out = self
+        let mut y = [0.0; dynamic::MAX_DOF];
+        let y = &mut y[..self.n];
+        let info = self
             .inner
-            .step(&q, vehicle, object, v, time)
-            .map_err(core)?;
-        let y = PyArray1::from_slice(py, &out.y);
-        self.last = Some(out);
-        Ok(y)
+            .step(&q, vehicle, object, v, time, y)
+            .map_err(display)?;
+        self.last = Some(info);
+        Ok(PyArray1::from_slice(py, y))
     }
 
     /// The vehicle velocity the dynamic control layer is asked to track, from the last step.
@@ -281,14 +213,16 @@ impl Controller {
     /// Every task's variable and activation at the last step.
     #[getter]
     fn task_states(&self) -> Vec<TaskState> {
-        self.inner
-            .states()
-            .into_iter()
-            .zip(&self.names)
-            .map(|((value, activation), name)| TaskState {
-                name: name.clone(),
-                value,
-                activation,
+        self.names
+            .iter()
+            .enumerate()
+            .map(|(i, name)| {
+                let (value, activation) = self.inner.task_state(i).unwrap_or((0.0, 0.0));
+                TaskState {
+                    name: name.clone(),
+                    value,
+                    activation,
+                }
             })
             .collect()
     }
@@ -296,7 +230,7 @@ impl Controller {
     /// Each level's diagnostics at the last step.
     #[getter]
     fn reports(&self) -> Vec<LevelReport> {
-        self.inner.reports()
+        self.inner.reports().iter().map(LevelReport::from).collect()
     }
 
     fn __repr__(&self) -> String {

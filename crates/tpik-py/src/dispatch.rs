@@ -39,33 +39,4 @@ macro_rules! dispatch {
     }};
 }
 
-/// Like `dispatch!` for robots: `n` in `7..=20` (at least one arm joint).
-macro_rules! dispatch_robot {
-    ($n:expr, $N:ident => $e:expr) => {{
-        macro_rules! arm {
-            ($k:literal) => {{
-                const $N: usize = $k;
-                Some($e)
-            }};
-        }
-        match $n {
-            7 => arm!(7),
-            8 => arm!(8),
-            9 => arm!(9),
-            10 => arm!(10),
-            11 => arm!(11),
-            12 => arm!(12),
-            13 => arm!(13),
-            14 => arm!(14),
-            15 => arm!(15),
-            16 => arm!(16),
-            17 => arm!(17),
-            18 => arm!(18),
-            19 => arm!(19),
-            20 => arm!(20),
-            _ => None,
-        }
-    }};
-}
-
-pub(crate) use {dispatch, dispatch_robot};
+pub(crate) use dispatch;

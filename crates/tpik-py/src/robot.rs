@@ -7,208 +7,19 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyAny;
 
-use tpik_core::LevelRows;
-use tpik_core::config::{ConfigError, StackConfig, TaskConfig};
-use tpik_core::model::urdf::{self, Names};
-use tpik_core::model::{Kinematics, ManipulabilityRows, Model};
-use tpik_core::tasks::{Context, Task as _};
+use tpik_core::dynamic::{self, AnyRobot};
+use tpik_core::model::ManipulabilityRows;
+use tpik_core::model::urdf::Names;
 
 use crate::arrays::{pose, vector};
-use crate::controller::{DynController, TypedController};
-use crate::dispatch::{MAX_DOF, dispatch_robot};
-use crate::errors::{core, display, value};
-
-/// Frames a model loaded from Python holds.
-pub(crate) const FRAMES: usize = 64;
-
-/// Rows a task writes at most (joint limits of the largest arm).
-const TASK_ROWS: usize = MAX_DOF;
-
-/// The rows a task wrote: Jacobian (row-major, `rows × n`), activations, references, and
-/// its reported variable and activation.
-pub(crate) struct TaskRows {
-    pub(crate) j: Vec<f64>,
-    pub(crate) a: Vec<f64>,
-    pub(crate) x: Vec<f64>,
-    pub(crate) value: f64,
-    pub(crate) activation: f64,
-}
-
-pub(crate) trait DynRobot: Send + Sync {
-    fn n(&self) -> usize;
-    fn limits(&self) -> Vec<(f64, f64, f64)>;
-    fn pose(
-        &self,
-        frame: usize,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-    ) -> tpik_core::Result<Isometry3<f64>>;
-    fn jacobian(
-        &self,
-        frame: usize,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-    ) -> tpik_core::Result<Vec<f64>>;
-    fn manipulability(
-        &self,
-        frame: usize,
-        q: &[f64],
-        rows: ManipulabilityRows,
-    ) -> tpik_core::Result<(f64, Vec<f64>)>;
-    fn controller(
-        &self,
-        stack: &StackConfig,
-        names: &Names,
-        file: &str,
-    ) -> Result<Box<dyn DynController>, ConfigError>;
-    fn task_rows(
-        &self,
-        task: &TaskConfig,
-        names: &Names,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-        object: &Isometry3<f64>,
-    ) -> PyResult<TaskRows>;
-}
-
-struct TypedRobot<const N: usize> {
-    model: Model<f64, N, FRAMES>,
-}
-
-impl<const N: usize> TypedRobot<N> {
-    fn kinematics(
-        &self,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-    ) -> tpik_core::Result<Kinematics<f64, N, FRAMES>> {
-        let mut k = Kinematics::new();
-        k.update(&self.model, q, vehicle)?;
-        Ok(k)
-    }
-}
-
-impl<const N: usize> DynRobot for TypedRobot<N> {
-    fn n(&self) -> usize {
-        N
-    }
-
-    fn limits(&self) -> Vec<(f64, f64, f64)> {
-        (0..N - 6)
-            .map(|j| {
-                self.model
-                    .limits(j)
-                    .map_or((f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY), |l| {
-                        (l.lower, l.upper, l.velocity)
-                    })
-            })
-            .collect()
-    }
-
-    fn pose(
-        &self,
-        frame: usize,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-    ) -> tpik_core::Result<Isometry3<f64>> {
-        Ok(*self.kinematics(q, vehicle)?.pose(frame))
-    }
-
-    fn jacobian(
-        &self,
-        frame: usize,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-    ) -> tpik_core::Result<Vec<f64>> {
-        let j = self.kinematics(q, vehicle)?.jacobian(&self.model, frame)?;
-        Ok((0..6)
-            .flat_map(|r| (0..N).map(move |c| j[(r, c)]))
-            .collect())
-    }
-
-    fn manipulability(
-        &self,
-        frame: usize,
-        q: &[f64],
-        rows: ManipulabilityRows,
-    ) -> tpik_core::Result<(f64, Vec<f64>)> {
-        let m =
-            self.kinematics(q, &Isometry3::identity())?
-                .manipulability(&self.model, frame, rows)?;
-        Ok((m.value, m.gradient.iter().copied().collect()))
-    }
-
-    fn controller(
-        &self,
-        stack: &StackConfig,
-        names: &Names,
-        file: &str,
-    ) -> Result<Box<dyn DynController>, ConfigError> {
-        Ok(Box::new(TypedController::<N> {
-            controller: stack.build(self.model.clone(), names, file)?,
-        }))
-    }
-
-    fn task_rows(
-        &self,
-        task: &TaskConfig,
-        names: &Names,
-        q: &[f64],
-        vehicle: &Isometry3<f64>,
-        object: &Isometry3<f64>,
-    ) -> PyResult<TaskRows> {
-        // the library's task, built as a one-task stack would build it
-        let stack = StackConfig {
-            solver: tpik_core::config::SolverConfig {
-                algorithm: tpik_core::config::AlgorithmConfig::Icat,
-                lambda: 1e-3,
-                threshold: 1e-4,
-                eta: 1.0,
-            },
-            least_priority: Default::default(),
-            velocity_limits: None,
-            actions: Vec::new(),
-            levels: vec![tpik_core::config::LevelConfig {
-                name: None,
-                equality: false,
-                tasks: vec![task.clone()],
-            }],
-        };
-        let mut c = stack
-            .build::<f64, N, FRAMES, 1, TASK_ROWS>(self.model.clone(), names, "<task>")
-            .map_err(display)?;
-        let kin = self.kinematics(q, vehicle).map_err(core)?;
-        let t = c.task_mut(0).ok_or_else(|| value("no task"))?;
-        let ctx = Context {
-            model: &self.model,
-            kinematics: &kin,
-            object,
-        };
-        let mut rows = LevelRows::<f64, N, TASK_ROWS>::new();
-        let state = t.write(&ctx, &mut rows).map_err(core)?;
-        let mut out = TaskRows {
-            j: Vec::new(),
-            a: Vec::new(),
-            x: Vec::new(),
-            value: state.value,
-            activation: state.activation,
-        };
-        for r in 0..rows.len() {
-            if let Some((j, a, x)) = rows.row(r) {
-                out.j.extend_from_slice(j);
-                out.a.push(a);
-                out.x.push(x);
-            }
-        }
-        Ok(out)
-    }
-}
+use crate::errors::{display, value};
 
 /// A vehicle-manipulator model: a floating vehicle (the URDF's root link) carrying serial
 /// arms. World ENU, vehicle FLU; `y = [q̇ (arm joints, in `joint_names` order); v (vehicle
 /// frame: linear, angular)]`.
 #[pyclass(module = "tpik._tpik", frozen)]
 pub struct Robot {
-    pub(crate) inner: Arc<dyn DynRobot>,
+    pub(crate) inner: Arc<dyn AnyRobot>,
     pub(crate) names: Arc<Names>,
     pub(crate) path: String,
 }
@@ -282,12 +93,12 @@ impl Robot {
     fn from_urdf(py: Python<'_>, path: &str) -> PyResult<Self> {
         let path = path.to_string();
         py.detach(|| {
-            let dof = urdf::actuated_joints(&path).map_err(display)?;
-            dispatch_robot!(dof + 6, N => {
-                let (model, names) = urdf::load::<f64, N, FRAMES>(&path).map_err(display)?;
-                Ok(Robot { inner: Arc::new(TypedRobot::<N> { model }), names: Arc::new(names), path: path.clone() })
+            let (inner, names) = dynamic::load(&path).map_err(display)?;
+            Ok(Robot {
+                inner,
+                names: Arc::new(names),
+                path: path.clone(),
             })
-            .unwrap_or_else(|| Err(value(format!("{path}: {dof} actuated joints; tpik's Python package handles 1 to {}", MAX_DOF - 6))))
         })
     }
 
@@ -357,7 +168,7 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = self.frame(frame)?;
         let (q, v) = self.state(q, vehicle_pose)?;
-        let m = to_matrix(&self.inner.pose(f, &q, &v).map_err(core)?);
+        let m = to_matrix(&self.inner.pose(f, &q, &v).map_err(display)?);
         PyArray1::from_vec(py, m.iter().flatten().copied().collect()).reshape([4, 4])
     }
 
@@ -373,7 +184,7 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let f = self.frame(frame)?;
         let (q, v) = self.state(q, vehicle_pose)?;
-        let j = self.inner.jacobian(f, &q, &v).map_err(core)?;
+        let j = self.inner.jacobian(f, &q, &v).map_err(display)?;
         let n = self.inner.n();
         PyArray1::from_vec(py, j).reshape([6, n])
     }
@@ -393,7 +204,7 @@ impl Robot {
         let (mu, g) = self
             .inner
             .manipulability(f, &q, rows_of(rows)?)
-            .map_err(core)?;
+            .map_err(display)?;
         Ok((mu, PyArray1::from_vec(py, g)))
     }
 

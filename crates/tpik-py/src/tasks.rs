@@ -239,7 +239,8 @@ impl Task {
         };
         let r = robot
             .inner
-            .task_rows(&self.config, &robot.names, &q, &vehicle, &object)?;
+            .task_rows(&self.config, &robot.names, &q, &vehicle, &object)
+            .map_err(crate::errors::display)?;
         let k = r.a.len();
         Ok((
             PyArray1::from_vec(py, r.j).reshape([k, n])?,
