@@ -1,6 +1,22 @@
-//! tpik-sim: the simulator of the floating manipulator in water and its dynamic control layer.
+//! tpik-sim: the floating manipulator in water, and the dynamic control layer that tracks the
+//! kinematic controller's velocity reference.
 //!
-//! Reserved for the simulator issue; it currently only re-exports the core so the workspace
-//! layout is the one the project keeps.
+//! - [`multibody`]: the vehicle and its arm(s) as one rapier multibody, from the URDF;
+//! - [`water`]: density, current, and the hydrodynamics of every body (drag, buoyancy,
+//!   added mass);
+//! - [`plant`]: the physical system, one step of every force and of rapier;
+//! - [`thrusters`]: the vehicle's thrusters, their allocation, saturation and lag;
+//! - [`log`]: MCAP logs with Foxglove's schemas.
 
 pub use tpik_core as core;
+
+pub mod convert;
+pub mod error;
+pub mod log;
+pub mod multibody;
+pub mod noise;
+pub mod plant;
+pub mod thrusters;
+pub mod water;
+
+pub use error::SimError;

@@ -1,0 +1,226 @@
+//! The vehicle's thrusters: their layout, the allocation of a body wrench to thrusts, and
+//! each thruster's saturation and first-order lag.
+//!
+//! The allocation matrix `B` (6 × n, columns `[dᵢ; pᵢ × dᵢ]` in the vehicle frame, about its
+//! origin) is inverted once, with faer's SVD: `B⁺` drops the directions whose singular value
+//! is below [`Thrusters::TOLERANCE`] of the largest, i.e. those the layout cannot actuate
+//! (the Girona 500 has no roll authority: it is passively stable in roll). A demanded wrench
+//! is allocated as `u = B⁺ τ`; when a thrust would pass its limit, every thrust is scaled by
+//! the same factor, which keeps the direction of the wrench.
+
+use nalgebra::{DMatrix, DVector, Unit, Vector3, Vector6};
+
+use crate::error::{SimError, ensure};
+
+/// One thruster, fixed on the vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Thruster {
+    /// Its name.
+    pub name: String,
+    /// Where it pushes (vehicle frame, FLU, m).
+    pub position: Vector3<f64>,
+    /// Which way a positive thrust pushes the vehicle (vehicle frame).
+    pub direction: Unit<Vector3<f64>>,
+    /// The largest thrust, either way (N).
+    pub max_thrust: f64,
+    /// Time constant of its response to a new command (s; 0 is immediate).
+    pub time_constant: f64,
+}
+
+/// What an allocation gave.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Allocation {
+    /// The wrench the commands produce once reached (vehicle frame).
+    pub wrench: Vector6<f64>,
+    /// The factor applied to every thrust to respect the limits (1 when none is reached).
+    pub scale: f64,
+}
+
+/// A set of thrusters with its allocation.
+#[derive(Clone, Debug)]
+pub struct Thrusters {
+    thrusters: Vec<Thruster>,
+    b: DMatrix<f64>,
+    pinv: DMatrix<f64>,
+    rank: usize,
+    thrust: DVector<f64>,
+    command: DVector<f64>,
+}
+
+impl Thrusters {
+    /// Singular values below this fraction of the largest are not actuated.
+    pub const TOLERANCE: f64 = 0.05;
+
+    /// A set from its thrusters; checks every parameter.
+    pub fn new(thrusters: Vec<Thruster>) -> Result<Self, SimError> {
+        ensure(!thrusters.is_empty(), "thrusters", "at least one is needed")?;
+        for t in &thrusters {
+            let what = |p: &str| format!("thruster \"{}\" {p}", t.name);
+            ensure(
+                t.position.iter().all(|v| v.is_finite()),
+                what("position"),
+                "must be finite",
+            )?;
+            ensure(
+                t.direction.iter().all(|v| v.is_finite()),
+                what("direction"),
+                "must be a finite unit vector",
+            )?;
+            ensure(
+                t.max_thrust.is_finite() && t.max_thrust > 0.0,
+                what("max_thrust"),
+                "must be finite and > 0",
+            )?;
+            ensure(
+                t.time_constant.is_finite() && t.time_constant >= 0.0,
+                what("time_constant"),
+                "must be finite and >= 0",
+            )?;
+        }
+        let n = thrusters.len();
+        let b = DMatrix::from_fn(6, n, |r, c| {
+            let t = &thrusters[c];
+            let m = t.position.cross(&t.direction);
+            if r < 3 { t.direction[r] } else { m[r - 3] }
+        });
+        let (pinv, rank) = pseudo_inverse(&b)?;
+        Ok(Self {
+            thrusters,
+            b,
+            pinv,
+            rank,
+            thrust: DVector::zeros(n),
+            command: DVector::zeros(n),
+        })
+    }
+
+    /// The Girona 500's five thrusters (Stonefish positions, REFERENCE §2.2, converted from
+    /// NED to the vehicle's FLU frame): two surge, two heave (bow, stern), one sway; 154 N
+    /// each (`ct · 1500²` of the UWSim model), first-order lag of 0.2 s.
+    pub fn girona500() -> Self {
+        let t = |name: &str, p: [f64; 3], d: [f64; 3]| Thruster {
+            name: name.into(),
+            position: Vector3::from(p),
+            direction: Unit::new_normalize(Vector3::from(d)),
+            max_thrust: 6.835e-5 * 1500.0 * 1500.0,
+            time_constant: 0.2,
+        };
+        let set = vec![
+            t("surge_port", [-0.3297, 0.2587, 0.021], [1.0, 0.0, 0.0]),
+            t(
+                "surge_starboard",
+                [-0.3297, -0.2587, 0.021],
+                [1.0, 0.0, 0.0],
+            ),
+            t("heave_bow", [0.5347, 0.0, 0.3137], [0.0, 0.0, 1.0]),
+            t("heave_stern", [-0.5827, 0.0, 0.3137], [0.0, 0.0, 1.0]),
+            t("sway", [-0.0627, -0.0307, 0.021], [0.0, 1.0, 0.0]),
+        ];
+        match Self::new(set) {
+            Ok(s) => s,
+            Err(e) => unreachable!("the Girona 500 layout is valid: {e}"),
+        }
+    }
+
+    /// The thrusters.
+    pub fn thrusters(&self) -> &[Thruster] {
+        &self.thrusters
+    }
+
+    /// The allocation matrix `B` (6 × n).
+    pub fn matrix(&self) -> &DMatrix<f64> {
+        &self.b
+    }
+
+    /// The number of wrench directions the layout actuates.
+    pub fn rank(&self) -> usize {
+        self.rank
+    }
+
+    /// Allocates a body wrench (vehicle frame, about its origin) into thrust commands,
+    /// within the limits; the commands take effect through each thruster's lag.
+    pub fn allocate(&mut self, wrench: &Vector6<f64>) -> Allocation {
+        if !wrench.iter().all(|v| v.is_finite()) {
+            self.command.fill(0.0);
+            return Allocation {
+                wrench: Vector6::zeros(),
+                scale: 0.0,
+            };
+        }
+        self.command = &self.pinv * wrench;
+        let ratio = self
+            .command
+            .iter()
+            .zip(&self.thrusters)
+            .map(|(u, t)| u.abs() / t.max_thrust)
+            .fold(0.0, f64::max);
+        let scale = if ratio > 1.0 { 1.0 / ratio } else { 1.0 };
+        self.command *= scale;
+        let w = &self.b * &self.command;
+        Allocation {
+            wrench: Vector6::from_column_slice(w.as_slice()),
+            scale,
+        }
+    }
+
+    /// The commanded thrusts (N).
+    pub fn commands(&self) -> &DVector<f64> {
+        &self.command
+    }
+
+    /// The thrusts now (N).
+    pub fn thrusts(&self) -> &DVector<f64> {
+        &self.thrust
+    }
+
+    /// Advances each thrust towards its command by `dt` (exact first-order response).
+    pub fn step(&mut self, dt: f64) {
+        for (i, t) in self.thrusters.iter().enumerate() {
+            let a = if t.time_constant > 0.0 {
+                1.0 - (-dt / t.time_constant).exp()
+            } else {
+                1.0
+            };
+            self.thrust[i] += a * (self.command[i] - self.thrust[i]);
+        }
+    }
+
+    /// The wrench the thrusts produce now (vehicle frame, about its origin).
+    pub fn wrench(&self) -> Vector6<f64> {
+        let w = &self.b * &self.thrust;
+        Vector6::from_column_slice(w.as_slice())
+    }
+
+    /// Each thruster's force now and where it acts (vehicle frame).
+    pub fn forces(&self) -> impl Iterator<Item = (Vector3<f64>, Vector3<f64>)> + '_ {
+        self.thrusters
+            .iter()
+            .zip(self.thrust.iter())
+            .map(|(t, f)| (t.position, t.direction.into_inner() * *f))
+    }
+}
+
+/// `B⁺` by faer's SVD, singular values below `TOLERANCE · σ_max` dropped; and the rank.
+fn pseudo_inverse(b: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), SimError> {
+    let (m, n) = b.shape();
+    let mat = faer::Mat::<f64>::from_fn(m, n, |i, j| b[(i, j)]);
+    let svd = mat.svd().map_err(|e| SimError::Invalid {
+        what: "thruster allocation".into(),
+        message: format!("the SVD of the allocation matrix failed: {e:?}"),
+    })?;
+    let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
+    let k = m.min(n);
+    let smax = (0..k).map(|i| s[i]).fold(0.0, f64::max);
+    ensure(
+        smax > 0.0,
+        "thruster allocation",
+        "no thruster produces a wrench",
+    )?;
+    let kept: Vec<usize> = (0..k)
+        .filter(|&i| s[i] > Thrusters::TOLERANCE * smax)
+        .collect();
+    let pinv = DMatrix::from_fn(n, m, |r, c| {
+        kept.iter().map(|&i| v[(r, i)] * u[(c, i)] / s[i]).sum()
+    });
+    Ok((pinv, kept.len()))
+}
