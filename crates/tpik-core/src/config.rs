@@ -417,6 +417,21 @@ fn goal<T: Real>(g: &GoalConfig) -> Result<Goal<T>, Error> {
 }
 
 impl StackConfig {
+    /// Every task's name, `level: type` (the level's name, or `level i`), in the
+    /// controller's task order.
+    pub fn task_names(&self) -> Vec<String> {
+        self.levels
+            .iter()
+            .enumerate()
+            .flat_map(|(i, l)| {
+                let level = l.name.clone().unwrap_or_else(|| format!("level {}", i + 1));
+                l.tasks
+                    .iter()
+                    .map(move |t| format!("{level}: {}", t.kind()))
+            })
+            .collect()
+    }
+
     /// Builds the controller for `model` (whose link and joint names are `names`).
     pub fn build<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>(
         &self,

@@ -10,7 +10,7 @@ extern crate std;
 
 use alloc::boxed::Box;
 use alloc::format;
-use alloc::string::String;
+use alloc::string::{String, ToString};
 use alloc::sync::Arc;
 use alloc::vec::Vec;
 use std::path::Path;
@@ -419,14 +419,28 @@ macro_rules! dispatch_robot {
 /// Loads a URDF file as a run-time sized robot, with its link and joint names.
 pub fn load(path: impl AsRef<Path>) -> Result<(Arc<dyn AnyRobot>, Names), AnyError> {
     let path = path.as_ref();
-    let joints = urdf::actuated_joints(path).map_err(AnyError::Urdf)?;
+    let file = format!("{}", path.display());
+    let xml = std::fs::read_to_string(path).map_err(|e| {
+        AnyError::Urdf(UrdfError {
+            file: file.clone(),
+            element: "file".into(),
+            field: String::new(),
+            message: e.to_string(),
+        })
+    })?;
+    parse(&xml, &file)
+}
+
+/// Reads URDF text as a run-time sized robot; `file` names it in errors.
+pub fn parse(xml: &str, file: &str) -> Result<(Arc<dyn AnyRobot>, Names), AnyError> {
+    let joints = urdf::actuated_joints_of(xml, file).map_err(AnyError::Urdf)?;
     dispatch_robot!(joints + 6, N => {
-        let (model, names) = urdf::load::<f64, N, FRAMES>(path).map_err(AnyError::Urdf)?;
+        let (model, names) = urdf::parse::<f64, N, FRAMES>(xml, file).map_err(AnyError::Urdf)?;
         Ok((Arc::new(TypedRobot::<N> { model }) as Arc<dyn AnyRobot>, names))
     })
     .unwrap_or_else(|| {
         Err(AnyError::Size {
-            file: format!("{}", path.display()),
+            file: file.into(),
             joints,
         })
     })

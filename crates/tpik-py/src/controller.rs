@@ -48,20 +48,6 @@ pub struct Controller {
     last: Option<StepInfo>,
 }
 
-fn names_of(stack: &StackConfig) -> Vec<String> {
-    stack
-        .levels
-        .iter()
-        .enumerate()
-        .flat_map(|(i, l)| {
-            let level = l.name.clone().unwrap_or_else(|| format!("level {}", i + 1));
-            l.tasks
-                .iter()
-                .map(move |t| format!("{level}: {}", t.kind()))
-        })
-        .collect()
-}
-
 impl Controller {
     fn build(robot: &Robot, stack: &StackConfig, file: &str) -> PyResult<Self> {
         let inner = robot
@@ -70,7 +56,7 @@ impl Controller {
             .map_err(display)?;
         Ok(Self {
             inner,
-            names: names_of(stack),
+            names: stack.task_names(),
             n: robot.inner.n(),
             last: None,
         })

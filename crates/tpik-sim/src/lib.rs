@@ -11,11 +11,13 @@
 pub use tpik_core as core;
 
 pub mod convert;
+pub mod dcl;
 pub mod error;
 pub mod log;
 pub mod multibody;
 pub mod noise;
 pub mod plant;
+pub mod sensors;
 pub mod thrusters;
 pub mod water;
 

@@ -9,8 +9,6 @@
 //! damping is removed: every force on the bodies is the water's, the thrusters' or the
 //! joints' own.
 
-use std::path::Path;
-
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3, Vector6};
 use rapier3d_f64::prelude::*;
 
@@ -47,6 +45,12 @@ pub struct Body {
     pub shapes: Vec<(Shape, Isometry3<f64>)>,
     /// Visual shapes (body frame) with their rgba colour, for the log.
     pub visuals: Vec<(Shape, Isometry3<f64>, [f64; 4])>,
+    /// The mass rapier moves: true plus added (kg).
+    pub moved_mass: f64,
+    /// Its centre (body frame).
+    pub moved_com: Vector3<f64>,
+    /// Its inertia about `moved_com` (body axes).
+    pub moved_inertia: Matrix3<f64>,
 }
 
 /// The kind of a moving joint.
@@ -197,22 +201,20 @@ fn axis_frame(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
 }
 
 impl Multibody {
-    /// Builds the multibody of a URDF file in `world`, the vehicle at `vehicle` and the arm at
-    /// `q` (the controller's order). `hydro` gives the bodies' hydrodynamic parameters.
+    /// Builds the multibody of URDF text (`file` names it in errors) in `world`, the vehicle
+    /// at `vehicle` and the arm at `q` (the controller's order). `hydro` gives the bodies'
+    /// hydrodynamic parameters.
     pub fn build(
-        path: &Path,
+        xml: &str,
+        file: &str,
         hydro: &HydroFile,
         water: &Water,
         world: &mut PhysicsWorld,
         vehicle: &Isometry3<f64>,
         q: &[f64],
     ) -> Result<Self, SimError> {
-        let file = path.display().to_string();
-        let xml = std::fs::read_to_string(path).map_err(|e| SimError::Io {
-            path: file.clone(),
-            message: e.to_string(),
-        })?;
-        let robot = urdf_rs::read_from_string(&xml).map_err(|e| UrdfError {
+        let file = file.to_string();
+        let robot = urdf_rs::read_from_string(xml).map_err(|e| UrdfError {
             file: file.clone(),
             element: "robot".into(),
             field: String::new(),
@@ -268,6 +270,9 @@ impl Multibody {
             frames: Vec::new(),
             shapes: Vec::new(),
             visuals: Vec::new(),
+            moved_mass: 0.0,
+            moved_com: Vector3::zeros(),
+            moved_inertia: Matrix3::zeros(),
         };
         bodies.push(new_body(&robot.links[root].name));
         inertials.push(Inertial::zero());
@@ -461,6 +466,9 @@ impl Multibody {
                     h.added_mass[5],
                 )),
             );
+            body.moved_mass = total.mass;
+            body.moved_com = total.com;
+            body.moved_inertia = total.inertia;
             let t = total.inertia;
             let props = MassProperties::with_inertia_matrix(
                 convert::to_vector(&total.com),
@@ -761,6 +769,68 @@ impl Multibody {
                 .find(|(n, _)| n == name)
                 .map(|(_, off)| self.pose(world, b) * off)
         })
+    }
+
+    /// Whether body `b` is joint `j`'s child or below it.
+    pub fn moved_by(&self, j: usize, b: usize) -> bool {
+        let mut at = b;
+        loop {
+            if at == self.joints[j].child {
+                return true;
+            }
+            match self.joints.iter().find(|k| k.child == at) {
+                Some(k) => at = k.parent,
+                None => return false,
+            }
+        }
+    }
+
+    /// The inertia each joint moves about its axis (or the mass along it), added mass
+    /// included, in the current configuration.
+    pub fn joint_inertias(&self, world: &PhysicsWorld) -> Vec<f64> {
+        (0..self.joints.len())
+            .map(|j| {
+                let joint = &self.joints[j];
+                let frame = self.pose(world, joint.child);
+                let axis = frame.rotation * joint.axis;
+                let origin = frame.translation.vector;
+                (0..self.bodies.len())
+                    .filter(|&b| self.moved_by(j, b))
+                    .map(|b| {
+                        let body = &self.bodies[b];
+                        if joint.kind == JointKind::Prismatic {
+                            return body.moved_mass;
+                        }
+                        let pose = self.pose(world, b);
+                        let r = pose.rotation.to_rotation_matrix();
+                        let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
+                        let d = pose * nalgebra::Point3::from(body.moved_com)
+                            - nalgebra::Point3::from(origin);
+                        let perp = d - axis * axis.dot(&d);
+                        axis.dot(&(inertia * axis)) + body.moved_mass * perp.norm_squared()
+                    })
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// The inertia the thrusters move on each axis of the vehicle frame (about its origin):
+    /// every body's mass and added mass, the arm as carried rigidly.
+    pub fn vehicle_inertia(&self, world: &PhysicsWorld) -> Vector6<f64> {
+        let vehicle = self.pose(world, 0);
+        let mut m = Vector6::zeros();
+        for (b, body) in self.bodies.iter().enumerate() {
+            let rel = vehicle.inverse() * self.pose(world, b);
+            let r = rel.rotation.to_rotation_matrix();
+            let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
+            let c = rel * nalgebra::Point3::from(body.moved_com);
+            for i in 0..3 {
+                m[i] += body.moved_mass;
+                let perp2 = c.coords.norm_squared() - c.coords[i] * c.coords[i];
+                m[3 + i] += inertia[(i, i)] + body.moved_mass * perp2;
+            }
+        }
+        m
     }
 
     /// Sets every body's velocity to zero.

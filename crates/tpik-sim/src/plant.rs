@@ -44,22 +44,70 @@ pub struct Plant {
     time: f64,
 }
 
-impl Plant {
-    /// The plant of a URDF (`hydro` its side file), the vehicle at `vehicle` and the arm at
-    /// `q`, physics step `dt`. The seafloor (top at z = 0) is there when `seafloor`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        urdf: &Path,
-        hydro: &HydroFile,
-        water: Water,
-        current: Current,
-        thrusters: Thrusters,
-        vehicle: &Isometry3<f64>,
-        q: &[f64],
-        dt: f64,
-        seafloor: bool,
-        object: Option<Object>,
-    ) -> Result<Self, SimError> {
+/// Builds a [`Plant`]: the URDF, then what differs from the defaults.
+pub struct PlantBuilder {
+    urdf: String,
+    file: String,
+    hydro: HydroFile,
+    water: Water,
+    current: Current,
+    thrusters: Thrusters,
+    vehicle: Isometry3<f64>,
+    q: Option<Vec<f64>>,
+    dt: f64,
+    seafloor: bool,
+    object: Option<Object>,
+}
+
+impl PlantBuilder {
+    /// The hydrodynamic side file (default: every body from its shapes, neutrally buoyant).
+    pub fn hydrodynamics(mut self, hydro: HydroFile) -> Self {
+        self.hydro = hydro;
+        self
+    }
+
+    /// The water (default: sea water).
+    pub fn water(mut self, water: Water) -> Self {
+        self.water = water;
+        self
+    }
+
+    /// The current (default: none).
+    pub fn current(mut self, current: Current) -> Self {
+        self.current = current;
+        self
+    }
+
+    /// The thrusters (default: the Girona 500's).
+    pub fn thrusters(mut self, thrusters: Thrusters) -> Self {
+        self.thrusters = thrusters;
+        self
+    }
+
+    /// The vehicle's initial pose (default: the world's origin) and the arm's joint positions
+    /// (default: zeros).
+    pub fn start(mut self, vehicle: Isometry3<f64>, q: &[f64]) -> Self {
+        self.vehicle = vehicle;
+        self.q = Some(q.to_vec());
+        self
+    }
+
+    /// The physics step (default 1 ms).
+    pub fn dt(mut self, dt: f64) -> Self {
+        self.dt = dt;
+        self
+    }
+
+    /// A seafloor (top at z = 0) and, if given, the object on it (default: open water).
+    pub fn seafloor(mut self, object: Option<Object>) -> Self {
+        self.seafloor = true;
+        self.object = object;
+        self
+    }
+
+    /// The plant.
+    pub fn build(self) -> Result<Plant, SimError> {
+        let dt = self.dt;
         if !(dt.is_finite() && dt > 0.0 && dt <= 0.01) {
             return Err(SimError::Invalid {
                 what: "physics step".into(),
@@ -72,10 +120,22 @@ impl Plant {
         // the multibody's joints are exact (reduced coordinates); the solver's iterations
         // only serve contacts and joint limits: one substep per physics step
         physics.integration_parameters.num_solver_iterations = 1;
-        let robot = Multibody::build(urdf, hydro, &water, &mut physics, vehicle, q)?;
+        let q = match self.q {
+            Some(q) => q,
+            None => vec![0.0; tpik_core::model::urdf::actuated_joints_of(&self.urdf, &self.file)?],
+        };
+        let robot = Multibody::build(
+            &self.urdf,
+            &self.file,
+            &self.hydro,
+            &self.water,
+            &mut physics,
+            &self.vehicle,
+            &q,
+        )?;
         let environment =
             InteractionGroups::new(ENVIRONMENT_GROUP, ROBOT_GROUP, InteractionTestMode::And);
-        if seafloor {
+        if self.seafloor {
             physics.insert(
                 RigidBodyBuilder::fixed()
                     .translation(rapier3d_f64::math::Vector::new(0.0, 0.0, -0.5)),
@@ -83,7 +143,7 @@ impl Plant {
                     .collision_groups(environment),
             );
         }
-        if let Some(o) = &object {
+        if let Some(o) = &self.object {
             if !(o.size.iter().all(|v| v.is_finite() && *v > 0.0)
                 && o.pose.translation.vector.iter().all(|v| v.is_finite()))
             {
@@ -99,16 +159,45 @@ impl Plant {
             );
         }
         let torques = vec![0.0; robot.dof()];
-        Ok(Self {
+        Ok(Plant {
             physics,
             robot,
-            water,
-            current,
-            thrusters,
-            object,
+            water: self.water,
+            current: self.current,
+            thrusters: self.thrusters,
+            object: self.object,
             torques,
             time: 0.0,
         })
+    }
+}
+
+impl Plant {
+    /// A builder for the plant of URDF text (`file` names it in errors).
+    pub fn builder(urdf: &str, file: &str) -> PlantBuilder {
+        PlantBuilder {
+            urdf: urdf.into(),
+            file: file.into(),
+            hydro: HydroFile::none(),
+            water: Water::default(),
+            current: Current::still(),
+            thrusters: Thrusters::girona500(),
+            vehicle: Isometry3::identity(),
+            q: None,
+            dt: 1e-3,
+            seafloor: false,
+            object: None,
+        }
+    }
+
+    /// A builder for the plant of a URDF file.
+    pub fn from_urdf(path: &Path) -> Result<PlantBuilder, SimError> {
+        let file = path.display().to_string();
+        let xml = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+            path: file.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(Self::builder(&xml, &file))
     }
 
     /// Simulated time (s).

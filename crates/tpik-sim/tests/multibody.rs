@@ -33,8 +33,10 @@ fn every_frame_where_the_controller_puts_it() {
                 })
                 .collect();
             let mut world = PhysicsWorld::new();
+            let xml = std::fs::read_to_string(&path).unwrap();
             let mb = Multibody::build(
-                &path,
+                &xml,
+                model,
                 &HydroFile::none(),
                 &Water::default(),
                 &mut world,

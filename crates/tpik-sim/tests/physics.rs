@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3, Vector6};
 use tpik_sim::plant::Plant;
 use tpik_sim::thrusters::{Thruster, Thrusters};
-use tpik_sim::water::{Current, HydroFile, Water};
+use tpik_sim::water::{HydroFile, Water};
 
 const MASS: f64 = 100.0;
 
@@ -27,14 +27,6 @@ const URDF: &str = r#"<?xml version="1.0"?>
 </robot>
 "#;
 
-fn file(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("tpik-physics-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 /// Hydro parameters of the probe: the vehicle's as given, the tip without drag or added mass.
 fn hydro(vehicle: &str) -> HydroFile {
     let text = format!(
@@ -55,19 +47,12 @@ fn one_thruster(direction: Vector3<f64>) -> Thrusters {
 }
 
 fn probe(hydro: &HydroFile, thrusters: Thrusters, pose: Isometry3<f64>) -> Plant {
-    Plant::new(
-        &file("probe.urdf", URDF),
-        hydro,
-        Water::default(),
-        Current::still(),
-        thrusters,
-        &pose,
-        &[0.0],
-        1e-3,
-        false,
-        None,
-    )
-    .unwrap()
+    Plant::builder(URDF, "probe.urdf")
+        .hydrodynamics(hydro.clone())
+        .thrusters(thrusters)
+        .start(pose, &[0.0])
+        .build()
+        .unwrap()
 }
 
 /// The vehicle's own neutral volume (the tip is neutral by itself).
@@ -115,19 +100,13 @@ fn a_neutrally_buoyant_robot_stays_put() {
         UnitQuaternion::from_euler_angles(0.0, 0.0, 0.4),
     );
     let q = [0.0, 0.5, 0.0, 1.2, 0.0, -0.6, 0.0];
-    let mut plant = Plant::new(
-        &urdf,
-        &hydro,
-        Water::default(),
-        Current::still(),
-        Thrusters::girona500(),
-        &start,
-        &q,
-        1e-3,
-        true,
-        None,
-    )
-    .unwrap();
+    let mut plant = Plant::from_urdf(&urdf)
+        .unwrap()
+        .hydrodynamics(hydro)
+        .start(start, &q)
+        .seafloor(None)
+        .build()
+        .unwrap();
     let before: Vec<Isometry3<f64>> = (0..plant.robot.bodies.len())
         .map(|b| plant.robot.pose(&plant.physics, b))
         .collect();
@@ -303,41 +282,25 @@ fn bad_thrusters_and_hydrodynamics_are_named() {
         "side.toml",
     )
     .unwrap();
-    let e = Plant::new(
-        &file("probe2.urdf", URDF),
-        &h,
-        Water::default(),
-        Current::still(),
-        one_thruster(Vector3::x()),
-        &Isometry3::identity(),
-        &[0.0],
-        1e-3,
-        false,
-        None,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = Plant::builder(URDF, "probe2.urdf")
+        .hydrodynamics(h.clone())
+        .thrusters(one_thruster(Vector3::x()))
+        .build()
+        .err()
+        .unwrap()
+        .to_string();
     assert!(
         e.contains("body \"vehicle\"") && e.contains("linear_drag"),
         "{e}"
     );
     let h = HydroFile::parse("[body.wrist]\nvolume = 1.0\n", "side.toml").unwrap();
-    let e = Plant::new(
-        &file("probe3.urdf", URDF),
-        &h,
-        Water::default(),
-        Current::still(),
-        one_thruster(Vector3::x()),
-        &Isometry3::identity(),
-        &[0.0],
-        1e-3,
-        false,
-        None,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = Plant::builder(URDF, "probe3.urdf")
+        .hydrodynamics(h.clone())
+        .thrusters(one_thruster(Vector3::x()))
+        .build()
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("wrist") && e.contains("no such body"), "{e}");
 }
 
@@ -348,21 +311,11 @@ fn a_urdf_without_inertias_is_refused_by_name() {
         "",
     );
     assert_ne!(no_inertia, URDF);
-    let e = Plant::new(
-        &file("no_inertia.urdf", &no_inertia),
-        &HydroFile::none(),
-        Water::default(),
-        Current::still(),
-        one_thruster(Vector3::x()),
-        &Isometry3::identity(),
-        &[0.0],
-        1e-3,
-        false,
-        None,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = Plant::builder(&no_inertia, "no_inertia.urdf")
+        .build()
+        .err()
+        .unwrap()
+        .to_string();
     assert!(
         e.contains("link \"tip\"") && e.contains("joint \"j\"") && e.contains("no mass"),
         "{e}"

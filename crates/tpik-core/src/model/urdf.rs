@@ -78,7 +78,12 @@ pub fn actuated_joints(path: impl AsRef<Path>) -> Result<usize, UrdfError> {
         message,
     };
     let xml = std::fs::read_to_string(path).map_err(|e| fail("file", e.to_string()))?;
-    Ok(actuated(&read(&xml, &file)?))
+    actuated_joints_of(&xml, &file)
+}
+
+/// The number of actuated joints of URDF text; `file` names it in errors.
+pub fn actuated_joints_of(xml: &str, file: &str) -> Result<usize, UrdfError> {
+    Ok(actuated(&read(xml, file)?))
 }
 
 /// Reads and checks a URDF file.
