@@ -17,8 +17,15 @@ pub mod log;
 pub mod multibody;
 pub mod noise;
 pub mod plant;
+mod record;
+pub mod run;
+pub mod scenario;
 pub mod sensors;
+pub mod simulation;
 pub mod thrusters;
 pub mod water;
 
 pub use error::SimError;
+pub use run::{Run, Sample, Summary};
+pub use scenario::Scenario;
+pub use simulation::Simulation;

@@ -10,9 +10,11 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector6};
 use crate::noise::Noise;
 
 /// The stereo camera's detection of the object.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct VisionConfig {
+    /// The camera's frame (a URDF link).
+    pub camera: String,
     /// Detections per second.
     pub rate: f64,
     /// Delay from the image to the estimate (s).
@@ -24,9 +26,10 @@ pub struct VisionConfig {
 }
 
 impl Default for VisionConfig {
-    /// TRIDENT's: 2 Hz, 0.1 s latency, 5 mm and 0.005 rad.
+    /// TRIDENT's: the frame `camera`, 2 Hz, 0.1 s latency, 5 mm and 0.005 rad.
     fn default() -> Self {
         Self {
+            camera: "camera".into(),
             rate: 2.0,
             latency: 0.1,
             position_noise: 0.005,
@@ -37,7 +40,7 @@ impl Default for VisionConfig {
 
 /// The vehicle's navigation (USBL/DVL/IMU fusion): pose and body velocity.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct NavigationConfig {
     /// Estimates per second.
     pub rate: f64,
@@ -66,7 +69,7 @@ impl Default for NavigationConfig {
 
 /// The joint encoders.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct EncoderConfig {
     /// Counts per turn (revolute) or per metre (prismatic).
     pub counts_per_turn: f64,

@@ -8,7 +8,7 @@ use crate::error::{SimError, ensure};
 
 /// Gains of the joint velocity loops.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct JointGains {
     /// Controller updates per second.
     pub rate: f64,

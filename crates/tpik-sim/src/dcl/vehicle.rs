@@ -11,7 +11,7 @@ use crate::water::Hydrodynamics;
 
 /// Gains of the vehicle's velocity loop.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct VehicleGains {
     /// Controller updates per second.
     pub rate: f64,

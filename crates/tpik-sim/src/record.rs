@@ -1,0 +1,190 @@
+//! A running simulation as an MCAP log: the bodies' poses, their shapes, and the run's
+//! series (activations, q, q̇ reference, manipulability, errors, thrusts, torques, current).
+
+use std::path::Path;
+
+use crate::error::SimError;
+use crate::log::{Body, Geometry, Log, Scene, SeriesGroup, Visual};
+use crate::plant::SEAFLOOR;
+use crate::run::Sample;
+use crate::simulation::Simulation;
+use crate::water::hydrodynamics::Shape;
+
+/// The series topics, in the order [`Logger::sample`] writes them.
+pub const SERIES: &[(&str, &str)] = &[
+    ("/tpik/activations", "tpik.Activations"),
+    ("/tpik/q", "tpik.JointPositions"),
+    ("/tpik/qdot", "tpik.JointVelocities"),
+    ("/tpik/qdot_reference", "tpik.JointVelocities"),
+    ("/tpik/vehicle_velocity", "tpik.BodyVelocity"),
+    ("/tpik/vehicle_reference", "tpik.BodyVelocity"),
+    ("/tpik/manipulability", "tpik.Manipulability"),
+    ("/tpik/goal_error", "tpik.GoalError"),
+    ("/tpik/thrusts", "tpik.Thrusts"),
+    ("/tpik/torques", "tpik.JointTorques"),
+    ("/tpik/current", "tpik.Current"),
+];
+
+/// A field name Foxglove's message paths take as is: letters, digits, `_`.
+fn field(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// One field per task: its type, numbered when a type repeats.
+fn task_fields(names: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for n in names {
+        let kind = field(n.rsplit(": ").next().unwrap_or(n));
+        let mut f = kind.clone();
+        let mut i = 2;
+        while out.contains(&f) {
+            f = format!("{kind}_{i}");
+            i += 1;
+        }
+        out.push(f);
+    }
+    out
+}
+
+fn geometry(s: &Shape) -> Geometry {
+    match *s {
+        Shape::Box { size } => Geometry::Box { size },
+        Shape::Cylinder { radius, length } => Geometry::Cylinder { radius, length },
+        Shape::Sphere { radius } => Geometry::Sphere { radius },
+    }
+}
+
+/// Writes a simulation's log.
+pub(crate) struct Logger {
+    log: Log,
+}
+
+impl Logger {
+    pub(crate) fn create(path: &Path, sim: &Simulation) -> Result<Self, SimError> {
+        let plant = sim.plant();
+        let mut bodies: Vec<Body> = plant
+            .robot
+            .bodies
+            .iter()
+            .map(|b| Body {
+                frame: b.name.clone(),
+                visuals: b
+                    .visuals
+                    .iter()
+                    .map(|(s, origin, color)| Visual {
+                        geometry: geometry(s),
+                        origin: *origin,
+                        color: *color,
+                    })
+                    .collect(),
+            })
+            .collect();
+        bodies.push(Body {
+            frame: "object".into(),
+            visuals: vec![Visual {
+                geometry: Geometry::Box {
+                    size: sim.scenario().object_size(),
+                },
+                origin: nalgebra::Isometry3::identity(),
+                color: [0.1, 0.1, 0.1, 1.0],
+            }],
+        });
+        bodies.push(Body {
+            frame: "seafloor".into(),
+            visuals: vec![Visual {
+                geometry: Geometry::Box {
+                    size: nalgebra::Vector3::new(SEAFLOOR.min(20.0), SEAFLOOR.min(20.0), 0.02),
+                },
+                origin: nalgebra::Isometry3::translation(0.0, 0.0, -0.01),
+                color: [0.76, 0.7, 0.5, 1.0],
+            }],
+        });
+        let joints: Vec<String> = sim.names().joints.iter().map(|j| field(j)).collect();
+        let thrusters: Vec<String> = plant
+            .thrusters
+            .thrusters()
+            .iter()
+            .map(|t| field(&t.name))
+            .collect();
+        let twist: Vec<String> = ["vx", "vy", "vz", "wx", "wy", "wz"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let fields: Vec<Vec<String>> = vec![
+            task_fields(sim.task_names()),
+            joints.clone(),
+            joints.clone(),
+            joints.clone(),
+            twist.clone(),
+            twist,
+            vec!["mu".into(), "bound".into()],
+            vec!["position".into(), "angle".into()],
+            thrusters,
+            joints,
+            vec!["x".into(), "y".into(), "z".into()],
+        ];
+        let series = SERIES
+            .iter()
+            .zip(fields)
+            .map(|((topic, schema), fields)| SeriesGroup {
+                topic: topic.to_string(),
+                schema: schema.to_string(),
+                fields,
+            })
+            .collect();
+        let log = Log::create(path, &Scene { bodies, series })?;
+        Ok(Self { log })
+    }
+
+    /// The bodies' poses now.
+    pub(crate) fn frame(&mut self, sim: &Simulation) -> Result<(), SimError> {
+        let plant = sim.plant();
+        let mut poses: Vec<_> = (0..plant.robot.bodies.len())
+            .map(|b| plant.robot.pose(&plant.physics, b))
+            .collect();
+        poses.push(sim.scenario().object_pose());
+        poses.push(nalgebra::Isometry3::identity());
+        self.log.frame(sim.time(), &poses)?;
+        Ok(())
+    }
+
+    /// A sample's series.
+    pub(crate) fn sample(&mut self, s: &Sample, bound: Option<f64>) -> Result<(), SimError> {
+        let t = s.time;
+        let mu = if s.manipulability.is_finite() {
+            s.manipulability
+        } else {
+            0.0
+        };
+        let groups: [Vec<f64>; 11] = [
+            s.activations.clone(),
+            s.q.clone(),
+            s.qdot.clone(),
+            s.qdot_reference.clone(),
+            s.vehicle_velocity.iter().copied().collect(),
+            s.vehicle_reference.iter().copied().collect(),
+            vec![mu, bound.unwrap_or(0.0)],
+            vec![s.ee_position_error, s.ee_angle_error],
+            s.thrusts.clone(),
+            s.torques.clone(),
+            s.current.iter().copied().collect(),
+        ];
+        for (g, values) in groups.iter().enumerate() {
+            self.log.series(g, t, values)?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn finish(self) -> Result<(), SimError> {
+        self.log.finish()?;
+        Ok(())
+    }
+}

@@ -1,0 +1,495 @@
+//! Scenarios: a name plus data (TOML). `trident` (the paper's first trial: approach the box
+//! from about 3 m and above it, then reach the grasp pose) and `station_keeping` (the
+//! second: hold the hand over the box for 10 minutes in a current) are built in; any other
+//! scenario is a file, whose paths are relative to it.
+//!
+//! Any field can be overridden before the scenario is read, by its dotted path
+//! (`current.mean`, `vision.position_noise`, `seed`); unknown fields are errors.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+
+use crate::dcl::{JointGains, VehicleGains};
+use crate::error::SimError;
+use crate::sensors::{EncoderConfig, NavigationConfig, VisionConfig};
+
+/// A pose as position and roll-pitch-yaw (fixed axes x, y, z, as URDF).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    /// Position (m).
+    pub xyz: [f64; 3],
+    /// Roll, pitch, yaw (rad).
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+impl PoseSpec {
+    /// As an isometry.
+    pub fn isometry(&self) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(self.xyz[0], self.xyz[1], self.xyz[2]),
+            UnitQuaternion::from_euler_angles(self.rpy[0], self.rpy[1], self.rpy[2]),
+        )
+    }
+}
+
+/// Where the robot starts.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Start {
+    /// The vehicle's pose (world).
+    pub vehicle: PoseSpec,
+    /// The arm's joint positions, in the model's order.
+    pub q: Vec<f64>,
+}
+
+/// The object on the seafloor.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Its centre's pose.
+    #[serde(flatten)]
+    pub pose: PoseSpec,
+    /// Its edges (m).
+    pub size: [f64; 3],
+}
+
+/// What success means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalKind {
+    /// Reach the goal pose and stay within tolerance for `hold` seconds.
+    Reach,
+    /// Keep the RMS position error over `[settle, duration]` within tolerance.
+    Hold,
+}
+
+/// The end-effector's goal: a pose in the object's frame.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    /// Reach or hold.
+    pub kind: GoalKind,
+    /// The frame that must reach it (a URDF link).
+    pub frame: String,
+    /// The goal in the object's frame.
+    #[serde(flatten)]
+    pub pose: PoseSpec,
+    /// Position tolerance (m).
+    pub tolerance: f64,
+    /// Reach: how long the frame must stay within tolerance (s).
+    #[serde(default = "one")]
+    pub hold: f64,
+    /// Hold: the initial transient excluded from the RMS (s).
+    #[serde(default)]
+    pub settle: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// The water and gravity.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WaterSpec {
+    /// Density (kg/m³).
+    pub density: f64,
+    /// Gravity (m/s²).
+    pub gravity: f64,
+}
+
+impl Default for WaterSpec {
+    fn default() -> Self {
+        Self {
+            density: 1025.0,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// The ocean current.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CurrentSpec {
+    /// Mean velocity (world, m/s).
+    pub mean: [f64; 3],
+    /// Standard deviation of its slow variation, per axis (m/s).
+    pub sigma: f64,
+    /// Correlation time of the variation (s).
+    pub time_constant: f64,
+}
+
+impl Default for CurrentSpec {
+    /// None.
+    fn default() -> Self {
+        Self {
+            mean: [0.0; 3],
+            sigma: 0.0,
+            time_constant: 60.0,
+        }
+    }
+}
+
+/// Update rates (per second): physics, the kinematic control layer, the log.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rates {
+    /// Physics steps.
+    pub physics: f64,
+    /// Kinematic controller steps (and samples of the run).
+    pub kcl: f64,
+    /// MCAP log frames.
+    pub log: f64,
+}
+
+impl Default for Rates {
+    /// 1 kHz physics, 100 Hz controller, 50 Hz log.
+    fn default() -> Self {
+        Self {
+            physics: 1000.0,
+            kcl: 100.0,
+            log: 50.0,
+        }
+    }
+}
+
+/// The kinematic control layer's options.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct KclSpec {
+    /// Recompute the arm's part with the measured vehicle velocity (the paper's
+    /// arm-vehicle coordination).
+    pub coordination: bool,
+}
+
+impl Default for KclSpec {
+    fn default() -> Self {
+        Self { coordination: true }
+    }
+}
+
+/// The dynamic control layer's gains.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DclSpec {
+    /// The vehicle's velocity loop.
+    pub vehicle: VehicleGains,
+    /// The joints' velocity loops.
+    pub joints: JointGains,
+}
+
+/// A scenario, as read.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Its name.
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// The URDF (relative to the scenario).
+    pub model: String,
+    /// The hydrodynamic side file (relative to the scenario); none: from the shapes.
+    #[serde(default)]
+    pub hydrodynamics: Option<String>,
+    /// The stack of tasks (relative to the scenario).
+    pub stack: String,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Seed of every random process (current, sensors).
+    #[serde(default)]
+    pub seed: u64,
+    /// Stop once a reach goal is met.
+    #[serde(default = "yes")]
+    pub stop_when_done: bool,
+    /// Initial state.
+    pub start: Start,
+    /// The object on the seafloor.
+    pub object: ObjectSpec,
+    /// Success.
+    pub goal: GoalSpec,
+    /// Water and gravity.
+    #[serde(default)]
+    pub water: WaterSpec,
+    /// The current.
+    #[serde(default)]
+    pub current: CurrentSpec,
+    /// Rates.
+    #[serde(default)]
+    pub rates: Rates,
+    /// The kinematic control layer.
+    #[serde(default)]
+    pub kcl: KclSpec,
+    /// The dynamic control layer.
+    #[serde(default)]
+    pub dcl: DclSpec,
+    /// The vision.
+    #[serde(default)]
+    pub vision: VisionConfig,
+    /// The navigation.
+    #[serde(default)]
+    pub navigation: NavigationConfig,
+    /// The encoders.
+    #[serde(default)]
+    pub encoders: EncoderConfig,
+    /// Where the paths are relative to (`None`: the built-in files).
+    #[serde(skip)]
+    pub directory: Option<PathBuf>,
+}
+
+/// Built-in files, by their path in the repository.
+const BUILTIN: &[(&str, &str)] = &[
+    (
+        "scenarios/trident.toml",
+        include_str!("../../../scenarios/trident.toml"),
+    ),
+    (
+        "scenarios/station_keeping.toml",
+        include_str!("../../../scenarios/station_keeping.toml"),
+    ),
+    (
+        "urdf/trident.urdf",
+        include_str!("../../../urdf/trident.urdf"),
+    ),
+    (
+        "urdf/trident.hydro.toml",
+        include_str!("../../../urdf/trident.hydro.toml"),
+    ),
+    (
+        "config/trident.toml",
+        include_str!("../../../config/trident.toml"),
+    ),
+];
+
+/// The built-in scenarios' names.
+pub const BUILTIN_SCENARIOS: &[&str] = &["trident", "station_keeping"];
+
+/// A path relative to the repository's root, `..` and `.` resolved.
+fn normalize(path: &Path) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for c in path.components() {
+        match c {
+            std::path::Component::ParentDir => {
+                parts.pop();
+            }
+            std::path::Component::Normal(s) => parts.push(s.to_string_lossy().into_owned()),
+            _ => {}
+        }
+    }
+    parts.join("/")
+}
+
+/// Sets `value` at the dotted `path` of a TOML table.
+fn set(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+    let mut keys = path.split('.').peekable();
+    let mut at = table;
+    while let Some(k) = keys.next() {
+        if k.is_empty() {
+            return Err(format!("`{path}` is not a dotted field path"));
+        }
+        if keys.peek().is_none() {
+            at.insert(k.to_string(), value);
+            return Ok(());
+        }
+        let next = at
+            .entry(k.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        at = next
+            .as_table_mut()
+            .ok_or_else(|| format!("`{k}` in `{path}` is a value, not a table"))?;
+    }
+    Ok(())
+}
+
+impl Scenario {
+    /// A built-in scenario by name, or a scenario file by path, with `overrides` (dotted
+    /// field paths and their TOML values) applied before it is read.
+    pub fn load(name_or_path: &str, overrides: &[(String, toml::Value)]) -> Result<Self, SimError> {
+        let builtin = format!("scenarios/{name_or_path}.toml");
+        let (text, file, directory) = match BUILTIN.iter().find(|(k, _)| *k == builtin) {
+            Some((_, text)) => (text.to_string(), name_or_path.to_string(), None),
+            None => {
+                let path = Path::new(name_or_path);
+                if path.extension().is_none() && !path.exists() {
+                    return Err(SimError::Scenario {
+                        scenario: name_or_path.into(),
+                        field: "name".into(),
+                        message: format!(
+                            "no built-in scenario of that name ({BUILTIN_SCENARIOS:?}) and no such file"
+                        ),
+                    });
+                }
+                let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+                    path: name_or_path.into(),
+                    message: e.to_string(),
+                })?;
+                let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+                (text, name_or_path.to_string(), Some(dir))
+            }
+        };
+        Self::parse(&text, &file, directory, overrides)
+    }
+
+    /// Scenario text; `file` names it in errors, `directory` is what its paths are relative
+    /// to (`None`: the built-in files).
+    pub fn parse(
+        text: &str,
+        file: &str,
+        directory: Option<PathBuf>,
+        overrides: &[(String, toml::Value)],
+    ) -> Result<Self, SimError> {
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| SimError::Parse {
+            file: file.into(),
+            message: e.to_string(),
+        })?;
+        for (path, value) in overrides {
+            set(&mut table, path, value.clone()).map_err(|message| SimError::Scenario {
+                scenario: file.into(),
+                field: path.clone(),
+                message,
+            })?;
+        }
+        let mut s =
+            Scenario::deserialize(toml::Value::Table(table)).map_err(|e| SimError::Parse {
+                file: file.into(),
+                message: e.to_string(),
+            })?;
+        s.directory = directory;
+        s.check(file)?;
+        Ok(s)
+    }
+
+    fn check(&self, file: &str) -> Result<(), SimError> {
+        let bad = |field: &str, message: &str| SimError::Scenario {
+            scenario: file.into(),
+            field: field.into(),
+            message: message.into(),
+        };
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if !positive(self.duration) {
+            return Err(bad("duration", "must be finite and > 0"));
+        }
+        if !(finite(&self.start.vehicle.xyz) && finite(&self.start.vehicle.rpy)) {
+            return Err(bad("start.vehicle", "must be finite"));
+        }
+        if !finite(&self.start.q) {
+            return Err(bad("start.q", "must be finite"));
+        }
+        if !(finite(&self.object.pose.xyz) && finite(&self.object.pose.rpy)) {
+            return Err(bad("object", "its pose must be finite"));
+        }
+        if !self.object.size.iter().all(|v| positive(*v)) {
+            return Err(bad("object.size", "every edge must be finite and > 0"));
+        }
+        if !(finite(&self.goal.pose.xyz) && finite(&self.goal.pose.rpy)) {
+            return Err(bad("goal", "its pose must be finite"));
+        }
+        if !positive(self.goal.tolerance) {
+            return Err(bad("goal.tolerance", "must be finite and > 0"));
+        }
+        if !nonneg(self.goal.hold) || !nonneg(self.goal.settle) || self.goal.settle >= self.duration
+        {
+            return Err(bad(
+                "goal.hold/settle",
+                "must be finite, >= 0, and settle < duration",
+            ));
+        }
+        if !(positive(self.water.density) && nonneg(self.water.gravity)) {
+            return Err(bad("water", "density must be > 0, gravity >= 0"));
+        }
+        if !finite(&self.current.mean)
+            || !nonneg(self.current.sigma)
+            || !positive(self.current.time_constant)
+        {
+            return Err(bad("current", "mean finite, sigma >= 0, time_constant > 0"));
+        }
+        let r = &self.rates;
+        if !(positive(r.physics) && r.physics >= 100.0) {
+            return Err(bad("rates.physics", "must be at least 100 per second"));
+        }
+        for (v, name) in [
+            (r.kcl, "rates.kcl"),
+            (r.log, "rates.log"),
+            (self.dcl.vehicle.rate, "dcl.vehicle.rate"),
+            (self.dcl.joints.rate, "dcl.joints.rate"),
+            (self.vision.rate, "vision.rate"),
+            (self.navigation.rate, "navigation.rate"),
+        ] {
+            if !(positive(v) && v <= r.physics) {
+                return Err(bad(name, "must be > 0 and at most rates.physics"));
+            }
+        }
+        let v = &self.vision;
+        if !(nonneg(v.latency) && nonneg(v.position_noise) && nonneg(v.angle_noise)) {
+            return Err(bad("vision", "latency and noises must be finite and >= 0"));
+        }
+        let n = &self.navigation;
+        if ![
+            n.position_noise,
+            n.angle_noise,
+            n.velocity_noise,
+            n.rate_noise,
+        ]
+        .iter()
+        .all(|x| nonneg(*x))
+        {
+            return Err(bad("navigation", "noises must be finite and >= 0"));
+        }
+        if !(positive(self.encoders.counts_per_turn) && nonneg(self.encoders.velocity_filter)) {
+            return Err(bad("encoders", "counts_per_turn > 0, velocity_filter >= 0"));
+        }
+        Ok(())
+    }
+
+    /// The text of a file the scenario names, and the name to give it in errors.
+    pub fn read(&self, relative: &str) -> Result<(String, String), SimError> {
+        match &self.directory {
+            Some(dir) => {
+                let path = dir.join(relative);
+                let name = path.display().to_string();
+                let text = std::fs::read_to_string(&path).map_err(|e| SimError::Io {
+                    path: name.clone(),
+                    message: e.to_string(),
+                })?;
+                Ok((text, name))
+            }
+            None => {
+                let key = normalize(&Path::new("scenarios").join(relative));
+                BUILTIN
+                    .iter()
+                    .find(|(k, _)| *k == key)
+                    .map(|(k, text)| (text.to_string(), k.to_string()))
+                    .ok_or_else(|| SimError::Scenario {
+                        scenario: self.name.clone(),
+                        field: "file".into(),
+                        message: format!("{key} is not a built-in file"),
+                    })
+            }
+        }
+    }
+
+    /// The object's pose (world).
+    pub fn object_pose(&self) -> Isometry3<f64> {
+        self.object.pose.isometry()
+    }
+
+    /// The goal's pose (world).
+    pub fn goal_pose(&self) -> Isometry3<f64> {
+        self.object_pose() * self.goal.pose.isometry()
+    }
+
+    /// The object's edges.
+    pub fn object_size(&self) -> Vector3<f64> {
+        Vector3::from(self.object.size)
+    }
+}

@@ -1,0 +1,421 @@
+//! The closed loop: the plant at the physics rate; the sensors at theirs; the kinematic
+//! control layer (tpik's controller) from the sensors' outputs only; the dynamic control
+//! layer tracking its `y` with the thrusters and the joint torques. Rates are rounded to
+//! whole numbers of physics steps.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, Vector6};
+
+use tpik_core::config::{StackConfig, TaskConfig};
+use tpik_core::dynamic::{AnyController, AnyRobot};
+use tpik_core::model::ManipulabilityRows;
+use tpik_core::model::urdf::Names;
+
+use crate::dcl::{JointController, VehicleController};
+use crate::error::SimError;
+use crate::multibody::JointKind;
+use crate::noise::Noise;
+use crate::plant::{Object, Plant};
+use crate::run::{Run, Sample};
+use crate::scenario::{GoalKind, Scenario};
+use crate::sensors::{Encoders, Navigation, Vision};
+use crate::thrusters::Thrusters;
+use crate::water::{Current, HydroFile, Water};
+
+/// Noise streams: each random process its own, so adding one changes no other.
+mod stream {
+    pub const CURRENT: u64 = 1;
+    pub const VISION: u64 = 2;
+    pub const NAVIGATION: u64 = 3;
+}
+
+/// A scenario, built and running.
+pub struct Simulation {
+    scenario: Scenario,
+    plant: Plant,
+    robot: Arc<dyn AnyRobot>,
+    names: Names,
+    controller: Box<dyn AnyController>,
+    task_names: Vec<String>,
+    vehicle_dcl: VehicleController,
+    joint_dcl: JointController,
+    vision: Vision,
+    navigation: Navigation,
+    encoders: Encoders,
+    periods: Periods,
+    camera: Isometry3<f64>,
+    goal_frame: usize,
+    manipulability: Option<(usize, ManipulabilityRows, f64)>,
+    y: Vec<f64>,
+    vehicle_reference: Vector6<f64>,
+    saturated: bool,
+    steps: u64,
+    vision_changed: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Periods {
+    kcl: u64,
+    vehicle: u64,
+    joints: u64,
+    navigation: u64,
+    log: u64,
+}
+
+fn period(physics: f64, rate: f64) -> u64 {
+    ((physics / rate).round() as u64).max(1)
+}
+
+impl Simulation {
+    /// Builds a scenario: the plant from its URDF and hydrodynamics, the controller from its
+    /// stack on the same URDF, the sensors and the dynamic control layer.
+    pub fn new(scenario: Scenario) -> Result<Self, SimError> {
+        let (urdf, urdf_file) = scenario.read(&scenario.model)?;
+        let (robot, names) = tpik_core::dynamic::parse(&urdf, &urdf_file)?;
+        let (stack_text, stack_file) = scenario.read(&scenario.stack)?;
+        let stack: StackConfig = tpik_core::config::parse(&stack_text, &stack_file)
+            .map_err(tpik_core::dynamic::AnyError::Config)?;
+        let controller = robot.controller(&stack, &names, &stack_file)?;
+        let hydro = match &scenario.hydrodynamics {
+            Some(h) => {
+                let (text, file) = scenario.read(h)?;
+                HydroFile::parse(&text, &file)?
+            }
+            None => HydroFile::none(),
+        };
+        if scenario.start.q.len() != robot.n() - 6 {
+            return Err(SimError::Scenario {
+                scenario: scenario.name.clone(),
+                field: "start.q".into(),
+                message: format!(
+                    "{} joint positions, the model has {} joints",
+                    scenario.start.q.len(),
+                    robot.n() - 6
+                ),
+            });
+        }
+        let water = Water {
+            density: scenario.water.density,
+            gravity: scenario.water.gravity,
+        };
+        let c = &scenario.current;
+        let current = Current::new(
+            c.mean.into(),
+            c.sigma,
+            c.time_constant,
+            Noise::new(scenario.seed, stream::CURRENT),
+        );
+        let plant = Plant::builder(&urdf, &urdf_file)
+            .hydrodynamics(hydro)
+            .water(water)
+            .current(current)
+            .thrusters(Thrusters::girona500())
+            .start(scenario.start.vehicle.isometry(), &scenario.start.q)
+            .dt(1.0 / scenario.rates.physics)
+            .seafloor(Some(Object {
+                pose: scenario.object_pose(),
+                size: scenario.object_size(),
+            }))
+            .build()?;
+        let frame = |name: &str, field: &str| {
+            names.frame(name).ok_or_else(|| SimError::Scenario {
+                scenario: scenario.name.clone(),
+                field: field.into(),
+                message: format!(
+                    "no link \"{name}\" in the model (links: {:?})",
+                    names.frames
+                ),
+            })
+        };
+        let camera_frame = frame(&scenario.vision.camera, "vision.camera")?;
+        let goal_frame = frame(&scenario.goal.frame, "goal.frame")?;
+        // the camera is fixed to the vehicle: its pose in the vehicle's frame
+        let camera = robot.pose(camera_frame, &scenario.start.q, &Isometry3::identity())?;
+        let manipulability = stack
+            .levels
+            .iter()
+            .flat_map(|l| &l.tasks)
+            .find_map(|t| match t {
+                TaskConfig::Manipulability {
+                    frame, min, rows, ..
+                } => names.frame(frame).map(|f| {
+                    let rows = match rows {
+                        tpik_core::config::RowsConfig::Full => ManipulabilityRows::Full,
+                        tpik_core::config::RowsConfig::Position => ManipulabilityRows::Position,
+                    };
+                    (f, rows, *min)
+                }),
+                _ => None,
+            });
+        let inertia = plant.robot.vehicle_inertia(&plant.physics);
+        let vehicle_dcl =
+            VehicleController::new(scenario.dcl.vehicle, inertia, plant.robot.bodies[0].hydro)?;
+        let joint_dcl = JointController::new(
+            scenario.dcl.joints,
+            plant.robot.joint_inertias(&plant.physics),
+            plant.robot.joints.iter().map(|j| j.effort).collect(),
+        )?;
+        let revolute: Vec<bool> = plant
+            .robot
+            .joints
+            .iter()
+            .map(|j| j.kind == JointKind::Revolute)
+            .collect();
+        let r = &scenario.rates;
+        let periods = Periods {
+            kcl: period(r.physics, r.kcl),
+            vehicle: period(r.physics, scenario.dcl.vehicle.rate),
+            joints: period(r.physics, scenario.dcl.joints.rate),
+            navigation: period(r.physics, scenario.navigation.rate),
+            log: period(r.physics, r.log),
+        };
+        let n = robot.n();
+        Ok(Self {
+            vision: Vision::new(
+                scenario.vision.clone(),
+                Noise::new(scenario.seed, stream::VISION),
+            ),
+            navigation: Navigation::new(
+                scenario.navigation,
+                Noise::new(scenario.seed, stream::NAVIGATION),
+            ),
+            encoders: Encoders::new(scenario.encoders, &revolute),
+            task_names: stack.task_names(),
+            scenario,
+            plant,
+            robot,
+            names,
+            controller,
+            vehicle_dcl,
+            joint_dcl,
+            periods,
+            camera,
+            goal_frame,
+            manipulability,
+            y: vec![0.0; n],
+            vehicle_reference: Vector6::zeros(),
+            saturated: false,
+            steps: 0,
+            vision_changed: false,
+        })
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The model's link and joint names.
+    pub fn names(&self) -> &Names {
+        &self.names
+    }
+
+    /// Every task's name, `level: type`.
+    pub fn task_names(&self) -> &[String] {
+        &self.task_names
+    }
+
+    /// The lowest manipulability the stack allows, if it has the task.
+    pub fn manipulability_bound(&self) -> Option<f64> {
+        self.manipulability.map(|m| m.2)
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.plant.time()
+    }
+
+    /// One physics step, with whatever sensor, controller and log updates fall on it.
+    /// Returns a sample of the run at every kinematic-controller step.
+    pub fn step(&mut self) -> Result<Option<Sample>, SimError> {
+        let k = self.steps;
+        let t = self.plant.time();
+        let dt = self.plant.dt();
+        let physics = &self.plant.physics;
+        let robot = &self.plant.robot;
+        let q_true = robot.q(physics)?;
+        let vehicle_true = robot.pose(physics, 0);
+        let velocity_true = robot.vehicle_velocity(physics)?;
+
+        // sensors
+        if k.is_multiple_of(self.periods.navigation) {
+            self.navigation.update(t, &vehicle_true, &velocity_true);
+        }
+        if k.is_multiple_of(self.periods.joints) {
+            self.encoders
+                .update(&q_true, dt * self.periods.joints as f64);
+        }
+        let camera_true = vehicle_true * self.camera;
+        let camera_estimate = self.navigation.pose() * self.camera;
+        let object = self.scenario.object_pose();
+        self.vision_changed |= self
+            .vision
+            .update(t, &camera_true, &object, &camera_estimate);
+
+        // the kinematic control layer, from the sensors
+        let mut sample = None;
+        if k.is_multiple_of(self.periods.kcl) {
+            if let Some(seen) = self.vision.estimate() {
+                let v = self.navigation.velocity();
+                let measured = self.scenario.kcl.coordination.then(|| {
+                    let mut a = [0.0; 6];
+                    a.copy_from_slice(v.as_slice());
+                    a
+                });
+                let info = self.controller.step(
+                    self.encoders.q(),
+                    self.navigation.pose(),
+                    seen,
+                    measured,
+                    t,
+                    &mut self.y,
+                )?;
+                self.vehicle_reference = Vector6::from_column_slice(&info.vehicle_reference);
+            }
+            sample = Some(self.sample(t, &q_true, &vehicle_true, &velocity_true)?);
+            self.vision_changed = false;
+        }
+
+        // the dynamic control layer
+        let n = self.y.len();
+        if k.is_multiple_of(self.periods.vehicle) {
+            let dtv = dt * self.periods.vehicle as f64;
+            let wrench = self.vehicle_dcl.update(
+                &self.vehicle_reference,
+                &self.navigation.velocity(),
+                dtv,
+                self.saturated,
+            );
+            self.saturated = self.plant.thrusters.allocate(&wrench).scale < 1.0;
+        }
+        if k.is_multiple_of(self.periods.joints) {
+            let dtj = dt * self.periods.joints as f64;
+            let torques = self
+                .joint_dcl
+                .update(&self.y[..n - 6], self.encoders.qdot(), dtj)
+                .to_vec();
+            self.plant.set_joint_torques(&torques)?;
+        }
+
+        self.plant.step()?;
+        self.steps += 1;
+        Ok(sample)
+    }
+
+    fn sample(
+        &self,
+        t: f64,
+        q: &[f64],
+        vehicle: &Isometry3<f64>,
+        velocity: &Vector6<f64>,
+    ) -> Result<Sample, SimError> {
+        let n = self.y.len();
+        let ee = self.robot.pose(self.goal_frame, q, vehicle)?;
+        let goal = self.scenario.goal_pose();
+        let mu = match self.manipulability {
+            Some((f, rows, _)) => self.robot.manipulability(f, q, rows)?.0,
+            None => f64::NAN,
+        };
+        Ok(Sample {
+            time: t,
+            q: q.to_vec(),
+            qdot: self.plant.robot.qdot(&self.plant.physics)?,
+            qdot_reference: self.y[..n - 6].to_vec(),
+            vehicle_pose: *vehicle,
+            vehicle_velocity: *velocity,
+            vehicle_reference: self.vehicle_reference,
+            manipulability: mu,
+            ee_position_error: (ee.translation.vector - goal.translation.vector).norm(),
+            ee_angle_error: ee.rotation.angle_to(&goal.rotation),
+            activations: (0..self.controller.task_count())
+                .map(|i| self.controller.task_state(i).map_or(0.0, |s| s.1))
+                .collect(),
+            vision_update: self.vision_changed,
+            current: self.plant.current.velocity(),
+            thrusts: self.plant.thrusters.thrusts().iter().copied().collect(),
+            torques: self.plant.joint_torques().to_vec(),
+        })
+    }
+
+    /// Whether a log frame falls on the next step.
+    pub(crate) fn log_due(&self) -> bool {
+        self.steps.is_multiple_of(self.periods.log)
+    }
+
+    /// Runs the scenario to its end (or, for a reach goal with `stop_when_done`, until the
+    /// goal has been held), logging to `log` if given, calling `progress` with the simulated
+    /// time now and then. On an error the run so far comes with it (and the log is a valid
+    /// file holding what was logged).
+    pub fn run(
+        mut self,
+        log: Option<&Path>,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Run, (SimError, Box<Run>)> {
+        let mut run = Run::new(
+            &self.scenario,
+            self.names.joints.clone(),
+            self.task_names.clone(),
+            self.robot.limits(),
+            self.manipulability_bound(),
+        );
+        let mut logger = match log {
+            Some(path) => match crate::record::Logger::create(path, &self) {
+                Ok(l) => Some(l),
+                Err(e) => return Err((e, Box::new(run))),
+            },
+            None => None,
+        };
+        let started = std::time::Instant::now();
+        let steps = (self.scenario.duration * self.scenario.rates.physics).round() as u64;
+        let every = (self.scenario.rates.physics as u64).max(1);
+        let mut within_since: Option<f64> = None;
+        let result = (|| {
+            for k in 0..steps {
+                let log_now = self.log_due();
+                let sample = self.step()?;
+                if log_now && let Some(l) = logger.as_mut() {
+                    l.frame(&self)?;
+                }
+                if let Some(s) = sample {
+                    if let Some(l) = logger.as_mut() {
+                        l.sample(&s, self.manipulability_bound())?;
+                    }
+                    if self.scenario.goal.kind == GoalKind::Reach {
+                        if s.ee_position_error <= self.scenario.goal.tolerance {
+                            let since = *within_since.get_or_insert(s.time);
+                            if run.grasped_at.is_none() && s.time - since >= self.scenario.goal.hold
+                            {
+                                run.grasped_at = Some(since);
+                            }
+                        } else {
+                            within_since = None;
+                        }
+                    }
+                    run.push(s);
+                    if self.scenario.stop_when_done && run.grasped_at.is_some() {
+                        break;
+                    }
+                }
+                if k % every == 0 {
+                    progress(self.time());
+                }
+            }
+            Ok(())
+        })();
+        run.wall_time = started.elapsed().as_secs_f64();
+        run.simulated = self.time();
+        run.finish(&self.scenario);
+        let closed = logger.map_or(Ok(()), |l| l.finish());
+        match (result, closed) {
+            (Ok(()), Ok(())) => Ok(run),
+            (Err(e), _) | (Ok(()), Err(e)) => Err((e, Box::new(run))),
+        }
+    }
+}
