@@ -1,136 +1,394 @@
-//! The main job: the TRIDENT grasp, kinematically. The controller runs the stack of
-//! `config/trident.toml` on `urdf/trident.urdf` at 100 Hz; its `y` is integrated as commanded;
-//! the object is seen by a 2 Hz noisy vision. Prints the activations over time and whether
-//! the end-effector reached the grasp pose.
+//! The main job: the simulated TRIDENT mission. Runs a tpik-sim scenario (the built-in
+//! `trident` by default) in closed loop, logs it to `<out>/<scenario>.mcap`, draws the
+//! paper's Fig. 3-5 analogues into `<out>/` and prints a summary. Exit code 0 if the
+//! scenario succeeded, 1 if it ran but failed, 2 on an error.
+//!
+//! `tpik --kinematic` is the earlier job: the grasp with `y` integrated as commanded.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Parser;
-use tpik::kinematic::{Mission, Run, run};
+use indicatif::{ProgressBar, ProgressStyle};
 
-/// The kinematic TRIDENT grasp.
+use tpik::plots;
+use tpik::sim::scenario::GoalKind;
+use tpik::sim::{Run, Scenario, Simulation};
+
+/// The simulated TRIDENT mission (or, with --kinematic, the kinematic grasp).
 #[derive(Parser, Debug)]
 #[command(version, about)]
 struct Args {
-    /// The robot model.
-    #[arg(long, default_value = "urdf/trident.urdf")]
+    /// A built-in scenario (trident, station_keeping) or a scenario file.
+    #[arg(long, default_value = "trident")]
+    scenario: String,
+    /// Seed of every random process (overrides the scenario's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Longest simulated time, s (overrides the scenario's `duration`).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Folder of the log and the plots.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Write no MCAP log.
+    #[arg(long)]
+    no_log: bool,
+    /// Draw no plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Override a scenario field by its dotted path, e.g. `current.mean=[0.2, 0, 0]`
+    /// (the value is TOML, else a string); --seed and --duration apply after these.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
+    set: Vec<(String, toml::Value)>,
+    /// Run the kinematic grasp instead (no dynamics) and print its activation table.
+    #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set"])]
+    kinematic: bool,
+    /// Kinematic grasp: the robot model.
+    #[arg(long, default_value = "urdf/trident.urdf", requires = "kinematic")]
     model: PathBuf,
-    /// The stack of tasks.
-    #[arg(long, default_value = "config/trident.toml")]
+    /// Kinematic grasp: the stack of tasks.
+    #[arg(long, default_value = "config/trident.toml", requires = "kinematic")]
     stack: PathBuf,
-    /// Seed of the vision noise.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Longest run (s).
-    #[arg(long, default_value_t = 60.0)]
-    duration: f64,
-    /// Print a line every this many seconds.
-    #[arg(long, default_value_t = 1.0)]
+    /// Kinematic grasp: print a line every this many seconds.
+    #[arg(long, default_value_t = 1.0, requires = "kinematic")]
     every: f64,
 }
 
-fn short(name: &str) -> String {
-    let kind = name.rsplit(": ").next().unwrap_or(name);
-    kind.split('_')
-        .map(|w| &w[..w.len().min(4)])
-        .collect::<Vec<_>>()
-        .join("_")
+/// `KEY=VALUE`, the value read as TOML if it is TOML, else as a string.
+fn parse_override(s: &str) -> Result<(String, toml::Value), String> {
+    let (key, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}` is not KEY=VALUE"))?;
+    let key = key.trim();
+    if key.is_empty() {
+        return Err(format!("`{s}` has no key"));
+    }
+    let value = value.trim();
+    let value = value
+        .parse::<toml::Value>()
+        .unwrap_or_else(|_| toml::Value::String(value.to_string()));
+    Ok((key.to_string(), value))
 }
 
-fn report(run: &Run, every: f64, dt: f64) {
-    print!("{:>6} ", "t [s]");
-    for t in &run.tasks {
-        print!("{:>10}", short(t));
+/// The scenario overrides: every --set, then --seed and --duration.
+fn overrides(args: &Args) -> Result<Vec<(String, toml::Value)>, String> {
+    let mut all = args.set.clone();
+    if let Some(seed) = args.seed {
+        let seed =
+            i64::try_from(seed).map_err(|_| format!("--seed {seed} is above {}", i64::MAX))?;
+        all.push(("seed".into(), toml::Value::Integer(seed)));
     }
-    println!("{:>10} {:>9} {:>7}", "|Δp| [m]", "|Δθ| [°]", "μ");
-    let stride = (every / dt).round().max(1.0) as usize;
-    for s in run.samples.iter().step_by(stride) {
-        print!("{:>6.1} ", s.time);
-        for a in &s.activations {
-            print!("{a:>10.3}");
+    if let Some(duration) = args.duration {
+        all.push(("duration".into(), toml::Value::Float(duration)));
+    }
+    Ok(all)
+}
+
+/// A file name from a scenario name.
+fn file_stem(name: &str) -> String {
+    let stem: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if stem.is_empty() { "run".into() } else { stem }
+}
+
+/// A progress bar over simulated time (hidden when stderr is not a terminal).
+fn progress_bar(duration: f64) -> ProgressBar {
+    let bar = ProgressBar::new((duration * 10.0).ceil().max(1.0) as u64);
+    let style = ProgressStyle::with_template(
+        "{spinner} [{elapsed_precise}] [{bar:40.cyan/blue}] {msg} (eta {eta})",
+    )
+    .map(|s| s.progress_chars("=> "))
+    .unwrap_or_else(|_| ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
+}
+
+/// The smallest distance of any joint to its limits, and that joint.
+fn min_margin(run: &Run) -> Option<(f64, &str)> {
+    let mut best: Option<(f64, &str)> = None;
+    for s in &run.samples {
+        for ((q, (lo, hi, _)), name) in s.q.iter().zip(&run.limits).zip(&run.joint_names) {
+            let m = (q - lo).min(hi - q);
+            if best.is_none_or(|(b, _)| m < b) {
+                best = Some((m, name));
+            }
         }
-        println!(
-            "{:>10.4} {:>9.2} {:>7.4}",
-            s.position_error,
-            s.angle_error.to_degrees(),
-            s.manipulability
-        );
     }
+    best
 }
 
-fn summary(run: &Run) {
-    let last = run.samples.last().expect("a run has samples");
-    let margin = run
-        .samples
-        .iter()
-        .flat_map(|s| {
-            s.q.iter()
-                .zip(&run.limits)
-                .map(|(q, (lo, hi))| (q - lo).min(hi - q))
-        })
-        .fold(f64::INFINITY, f64::min);
-    let min_mu = run
-        .samples
-        .iter()
-        .map(|s| s.manipulability)
-        .fold(f64::INFINITY, f64::min);
-    let max_step = run
-        .samples
-        .windows(2)
-        .filter(|w| !w[1].vision_update)
-        .map(|w| {
-            w[0].y[..7]
-                .iter()
-                .zip(&w[1].y[..7])
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max);
-    println!();
-    match run.grasped_at {
-        Some(t) => println!("grasp pose reached at t = {t:.2} s (within 1 cm and 2° for 1 s)"),
-        None => println!(
-            "grasp pose NOT reached in {:.1} s: error {:.3} m, {:.1}°",
-            last.time,
-            last.position_error,
-            last.angle_error.to_degrees()
+fn summary(run: &Run, scenario: &Scenario) {
+    let s = &run.summary;
+    println!(
+        "\nsimulated {:.2} s in {:.2} s ({} samples)",
+        run.simulated,
+        run.wall_time,
+        run.samples.len()
+    );
+    match scenario.goal.kind {
+        GoalKind::Reach => match s.grasped_at {
+            Some(t) => println!(
+                "grasped:                    yes, at t = {t:.2} s (within {} m of the grasp pose for {} s)",
+                scenario.goal.tolerance, scenario.goal.hold
+            ),
+            None => println!(
+                "grasped:                    NO (not within {} m of the grasp pose for {} s)",
+                scenario.goal.tolerance, scenario.goal.hold
+            ),
+        },
+        GoalKind::Hold => println!(
+            "held:                       {} (RMS error {:.4} m after {} s, tolerance {} m)",
+            if s.success { "yes" } else { "NO" },
+            s.rms_error,
+            scenario.goal.settle,
+            scenario.goal.tolerance
         ),
     }
-    println!("smallest joint-limit margin: {margin:.3} rad");
-    println!("smallest manipulability: {min_mu:.4}");
+    match min_margin(run) {
+        Some((m, joint)) => println!(
+            "min joint-limit margin:     {m:.4} rad (joint {joint}){}",
+            if m < 0.0 { ": LIMIT EXCEEDED" } else { "" }
+        ),
+        None => println!("min joint-limit margin:     {:.4} rad", s.min_joint_margin),
+    }
+    let mu = s.min_manipulability;
+    let after = format!("after t = {} s", tpik::sim::run::TRANSIENT);
+    match (run.manipulability_bound, mu.is_finite()) {
+        (Some(bound), true) => println!(
+            "min manipulability μ:       {mu:.4} {after}, bound μ_min = {bound}: {}",
+            if mu >= bound { "above it" } else { "BELOW IT" }
+        ),
+        (Some(bound), false) => {
+            println!("min manipulability μ:       no samples {after} (bound μ_min = {bound})")
+        }
+        (None, _) => println!("min manipulability μ:       the stack has no manipulability task"),
+    }
     println!(
-        "largest step in a q̇ component between steps without a vision update: {max_step:.4} rad/s"
+        "max step in q̇ reference:    {:.4} rad/s ({:.4} rad/s between steps without a vision update)",
+        s.max_qdot_step,
+        plots::max_step_between_vision_updates(run)
     );
+    println!(
+        "end-effector error:         final {:.4} m, RMS {:.4} m (after t = {} s)",
+        s.final_error, s.rms_error, scenario.goal.settle
+    );
+    println!("real-time factor:           {:.1}x", s.real_time_factor);
+}
+
+/// Draws the plots unless told not to; reports what was written.
+fn plot(run: &Run, args: &Args) -> Result<(), String> {
+    if args.no_plots {
+        return Ok(());
+    }
+    let written = plots::write_all(run, &args.out).map_err(|e| format!("plots: {e}"))?;
+    for p in written {
+        println!("plot: {}", p.display());
+    }
+    Ok(())
+}
+
+fn simulate(args: &Args) -> ExitCode {
+    let error = |message: &dyn std::fmt::Display| {
+        eprintln!("tpik: {message}");
+        ExitCode::from(2)
+    };
+    let overrides = match overrides(args) {
+        Ok(o) => o,
+        Err(e) => return error(&e),
+    };
+    let scenario = match Scenario::load(&args.scenario, &overrides) {
+        Ok(s) => s,
+        Err(e) => return error(&e),
+    };
+    let sim = match Simulation::new(scenario.clone()) {
+        Ok(s) => s,
+        Err(e) => return error(&e),
+    };
+    println!(
+        "tpik: scenario {} (seed {}, at most {} s): {}",
+        scenario.name, scenario.seed, scenario.duration, scenario.description
+    );
+    let log = (!args.no_log).then(|| args.out.join(format!("{}.mcap", file_stem(&scenario.name))));
+    if (log.is_some() || !args.no_plots)
+        && let Err(e) = std::fs::create_dir_all(&args.out)
+    {
+        return error(&format!("{}: {e}", args.out.display()));
+    }
+    let bar = progress_bar(scenario.duration);
+    let result = sim.run(log.as_deref(), &mut |t| {
+        bar.set_message(format!("t = {t:.0} / {} s", scenario.duration));
+        bar.set_position((t * 10.0) as u64);
+    });
+    bar.finish_and_clear();
+    let written = log.as_deref().filter(|p| p.exists()).map(Path::display);
+    match result {
+        Ok(run) => {
+            summary(&run, &scenario);
+            if let Some(p) = written {
+                println!("log: {p}");
+            }
+            if let Err(e) = plot(&run, args) {
+                return error(&e);
+            }
+            if run.summary.success {
+                println!("result: success");
+                ExitCode::SUCCESS
+            } else {
+                println!("result: FAILED");
+                ExitCode::FAILURE
+            }
+        }
+        Err((e, run)) => {
+            eprintln!("tpik: the run failed at t = {:.3} s: {e}", run.simulated);
+            match written {
+                Some(p) if !run.samples.is_empty() => {
+                    eprintln!(
+                        "tpik: the partial log (to t = {:.3} s) has been written to {p}",
+                        run.simulated
+                    )
+                }
+                _ => {}
+            }
+            if !run.samples.is_empty()
+                && let Err(e) = plot(&run, args)
+            {
+                eprintln!("tpik: {e}");
+            }
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The kinematic grasp, as the main job was before the simulator.
+mod kinematic_job {
+    use std::process::ExitCode;
+
+    use tpik::kinematic::{Mission, Run, run};
+
+    fn short(name: &str) -> String {
+        let kind = name.rsplit(": ").next().unwrap_or(name);
+        kind.split('_')
+            .map(|w| &w[..w.len().min(4)])
+            .collect::<Vec<_>>()
+            .join("_")
+    }
+
+    fn report(run: &Run, every: f64, dt: f64) {
+        print!("{:>6} ", "t [s]");
+        for t in &run.tasks {
+            print!("{:>10}", short(t));
+        }
+        println!("{:>10} {:>9} {:>7}", "|Δp| [m]", "|Δθ| [°]", "μ");
+        let stride = (every / dt).round().max(1.0) as usize;
+        for s in run.samples.iter().step_by(stride) {
+            print!("{:>6.1} ", s.time);
+            for a in &s.activations {
+                print!("{a:>10.3}");
+            }
+            println!(
+                "{:>10.4} {:>9.2} {:>7.4}",
+                s.position_error,
+                s.angle_error.to_degrees(),
+                s.manipulability
+            );
+        }
+    }
+
+    fn summary(run: &Run) {
+        let margin = run
+            .samples
+            .iter()
+            .flat_map(|s| {
+                s.q.iter()
+                    .zip(&run.limits)
+                    .map(|(q, (lo, hi))| (q - lo).min(hi - q))
+            })
+            .fold(f64::INFINITY, f64::min);
+        let min_mu = run
+            .samples
+            .iter()
+            .map(|s| s.manipulability)
+            .fold(f64::INFINITY, f64::min);
+        let max_step = run
+            .samples
+            .windows(2)
+            .filter(|w| !w[1].vision_update)
+            .map(|w| {
+                w[0].y[..7]
+                    .iter()
+                    .zip(&w[1].y[..7])
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        println!();
+        match (run.grasped_at, run.samples.last()) {
+            (Some(t), _) => {
+                println!("grasp pose reached at t = {t:.2} s (within 1 cm and 2° for 1 s)")
+            }
+            (None, Some(last)) => println!(
+                "grasp pose NOT reached in {:.1} s: error {:.3} m, {:.1}°",
+                last.time,
+                last.position_error,
+                last.angle_error.to_degrees()
+            ),
+            (None, None) => println!("grasp pose NOT reached: the run has no samples"),
+        }
+        println!("smallest joint-limit margin: {margin:.3} rad");
+        println!("smallest manipulability: {min_mu:.4}");
+        println!(
+            "largest step in a q̇ component between steps without a vision update: {max_step:.4} rad/s"
+        );
+    }
+
+    /// Runs it: 0 if the grasp pose was reached, 1 if not, 2 on an error.
+    pub fn main(args: &super::Args) -> ExitCode {
+        let mut mission = Mission {
+            seed: args.seed.unwrap_or(0),
+            ..Mission::default()
+        };
+        if let Some(d) = args.duration {
+            mission.duration = d;
+        }
+        println!(
+            "tpik: kinematic TRIDENT grasp, {} with {} ({} Hz control, {} Hz vision)\n",
+            args.model.display(),
+            args.stack.display(),
+            1.0 / mission.dt,
+            mission.vision_rate
+        );
+        match run(&args.model, &args.stack, &mission) {
+            Ok(run) => {
+                report(&run, args.every, mission.dt);
+                summary(&run);
+                if run.grasped_at.is_some() {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::FAILURE
+                }
+            }
+            Err(e) => {
+                eprintln!("tpik: {e}");
+                ExitCode::from(2)
+            }
+        }
+    }
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let mission = Mission {
-        seed: args.seed,
-        duration: args.duration,
-        ..Mission::default()
-    };
-    println!(
-        "tpik: kinematic TRIDENT grasp, {} with {} ({} Hz control, {} Hz vision)\n",
-        args.model.display(),
-        args.stack.display(),
-        1.0 / mission.dt,
-        mission.vision_rate
-    );
-    match run(&args.model, &args.stack, &mission) {
-        Ok(run) => {
-            report(&run, args.every, mission.dt);
-            summary(&run);
-            if run.grasped_at.is_some() {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            }
-        }
-        Err(e) => {
-            eprintln!("tpik: {e}");
-            ExitCode::FAILURE
-        }
+    if args.kinematic {
+        kinematic_job::main(&args)
+    } else {
+        simulate(&args)
     }
 }

@@ -82,6 +82,9 @@ pub struct StackConfig {
     /// Velocity bounds on `y`.
     #[serde(default)]
     pub velocity_limits: Option<VelocityLimits>,
+    /// What the vehicle can do.
+    #[serde(default)]
+    pub vehicle: VehicleConfig,
     /// Actions: named sets of levels with smooth transitions between them.
     #[serde(default, rename = "action")]
     pub actions: Vec<ActionConfig>,
@@ -89,6 +92,26 @@ pub struct StackConfig {
     #[serde(rename = "level")]
     pub levels: Vec<LevelConfig>,
 }
+
+/// `[vehicle]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleConfig {
+    /// The velocities its dynamic layer produces, by name: `surge`, `sway`, `heave`,
+    /// `roll`, `pitch`, `yaw` (default: all six).
+    pub actuated: Vec<String>,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        Self {
+            actuated: VEHICLE_VELOCITIES.iter().map(|s| s.to_string()).collect(),
+        }
+    }
+}
+
+/// The vehicle's velocities, in `y`'s order.
+pub const VEHICLE_VELOCITIES: [&str; 6] = ["surge", "sway", "heave", "roll", "pitch", "yaw"];
 
 /// `[solver]`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -477,6 +500,20 @@ impl StackConfig {
             ));
         }
         c.set_least_priority(w);
+        let mut actuated = [false; 6];
+        for name in &self.vehicle.actuated {
+            let i = VEHICLE_VELOCITIES
+                .iter()
+                .position(|v| v == name)
+                .ok_or_else(|| ConfigError {
+                    file: file.into(),
+                    element: "[vehicle]".into(),
+                    field: "actuated".into(),
+                    message: format!("\"{name}\" is none of {VEHICLE_VELOCITIES:?}"),
+                })?;
+            actuated[i] = true;
+        }
+        c.set_actuated_vehicle_velocities(actuated);
         if let Some(v) = &self.velocity_limits {
             let mut upper = SVector::<T, N>::repeat(T::one() / T::zero());
             for j in 0..N - 6 {

@@ -71,6 +71,7 @@ pub struct Controller<
     states: [TaskState<T>; MAX_TASKS],
     rows: [LevelRows<T, N, R>; L],
     weights: SVector<T, N>,
+    actuated: [bool; 6],
     solver: Solver<T, N, 16>,
     actions: Option<Actions<T, MAX_ACTIONS>>,
     output: Output<T, N>,
@@ -106,6 +107,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
             states: [idle; MAX_TASKS],
             rows: core::array::from_fn(|_| LevelRows::new()),
             weights,
+            actuated: [true; 6],
             solver: Solver::new(params),
             actions: None,
             output: Output {
@@ -199,6 +201,15 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
         self.weights = weights;
     }
 
+    /// Which of the vehicle's six velocities (`[surge, sway, heave, roll, pitch, yaw]`, its
+    /// frame) its dynamic layer can produce. The others are never asked for: their columns
+    /// are removed from every task, so `y` is zero there, and with the arm-vehicle
+    /// coordination their measured values still reach the arm's solution. The Girona 500,
+    /// passively stable in roll, cannot roll.
+    pub fn set_actuated_vehicle_velocities(&mut self, actuated: [bool; 6]) {
+        self.actuated = actuated;
+    }
+
     /// Per-component bounds on `y` (see [`Solver::set_bounds`]).
     pub fn set_bounds(
         &mut self,
@@ -210,8 +221,9 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
     }
 
     /// Actions: sets of levels (bit masks, see [`crate::transition::levels`]) the mission
-    /// switches between with smooth transitions over `duration` seconds. Until one is set,
-    /// every level is active.
+    /// switches between with smooth transitions over `duration` seconds. Without actions
+    /// every level is always active; with them, unless [`Self::set_action`] chose one, the
+    /// first is fully active from the first step (no fade-in: it holds the safety tasks).
     pub fn set_actions(&mut self, members: [u64; MAX_ACTIONS], duration: T) -> Result<()> {
         self.actions = Some(Actions::new(members, duration)?);
         Ok(())
@@ -268,20 +280,43 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
                 self.states[i] = task.write(&ctx, &mut self.rows[*level])?;
             }
         }
+        let v0 = N - 6;
+        if self.actuated.iter().any(|a| !a) {
+            for rows in self.rows.iter_mut().take(self.level_count) {
+                for r in 0..rows.len {
+                    for (i, a) in self.actuated.iter().enumerate() {
+                        if !a {
+                            rows.jt[(v0 + i, r)] = T::zero();
+                        }
+                    }
+                }
+            }
+        }
         let mut ramps = [T::one(); L];
+        if let Some(actions) = self.actions.as_mut()
+            && actions.current().is_none()
+        {
+            // no action chosen yet: the first is active from the first step, safety included
+            actions.set(0, input.time, false)?;
+        }
         if let Some(actions) = &self.actions {
             for (l, r) in ramps.iter_mut().enumerate().take(self.level_count) {
                 *r = actions.ramp(l, input.time)?;
             }
         }
-        let y = solve(
+        let mut y = solve(
             &mut self.solver,
             &self.levels[..self.level_count],
             &self.rows[..self.level_count],
             &ramps,
             &self.weights,
         )?;
-        let v0 = N - 6;
+        // their columns are zero, so these are rounding residues (1e-18): make them exact
+        for (i, a) in self.actuated.iter().enumerate() {
+            if !a {
+                y[v0 + i] = T::zero();
+            }
+        }
         let mut output = Output {
             y,
             vehicle_reference: Vector6::from_fn(|i, _| y[v0 + i]),

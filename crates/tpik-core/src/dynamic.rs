@@ -184,6 +184,9 @@ pub trait AnyController: Send + Sync {
         time: f64,
         y: &mut [f64],
     ) -> Result<StepInfo, AnyError>;
+    /// Switches to action `action` (the stack's order) at time `now`: its levels fade in,
+    /// the others out (the first switch fades every level of the action in).
+    fn set_action(&mut self, action: usize, now: f64) -> Result<(), AnyError>;
     /// The number of tasks.
     fn task_count(&self) -> usize;
     /// Task `i`'s (variable, activation) at the last step.
@@ -231,6 +234,10 @@ impl<const N: usize> AnyController for TypedController<N> {
             vehicle_reference,
             coordinated: out.coordinated,
         })
+    }
+
+    fn set_action(&mut self, action: usize, now: f64) -> Result<(), AnyError> {
+        Ok(self.controller.set_action(action, now)?)
     }
 
     fn task_count(&self) -> usize {
@@ -350,6 +357,7 @@ impl<const N: usize> AnyRobot for TypedRobot<N> {
             },
             least_priority: Default::default(),
             velocity_limits: None,
+            vehicle: Default::default(),
             actions: Vec::new(),
             levels: alloc::vec![LevelConfig {
                 name: None,

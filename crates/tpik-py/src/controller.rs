@@ -111,6 +111,7 @@ impl Controller {
                 vehicle_angular: ang,
                 floor: 0.1,
             }),
+            vehicle: Default::default(),
             actions: Vec::new(),
             levels: levels
                 .into_iter()

@@ -9,6 +9,7 @@ mod dispatch;
 mod errors;
 mod hierarchy;
 mod robot;
+mod sim;
 mod tasks;
 
 use pyo3::prelude::*;
@@ -22,6 +23,7 @@ fn _tpik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tasks::Task>()?;
     m.add_class::<controller::Controller>()?;
     m.add_class::<controller::TaskState>()?;
+    sim::register(m)?;
     m.add("MAX_DOF", dispatch::MAX_DOF)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -3,7 +3,10 @@
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map_or("trident", String::as_str);
-    let log = args.get(2).map(std::path::PathBuf::from);
+    let log = args
+        .get(2)
+        .filter(|a| !a.is_empty() && *a != "-")
+        .map(std::path::PathBuf::from);
     let overrides: Vec<(String, toml::Value)> = args
         .iter()
         .skip(3)

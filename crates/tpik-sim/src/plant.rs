@@ -257,6 +257,16 @@ impl Plant {
             let tau = body.hydro.drag(&nu);
             let force = r * Vector3::new(tau[0], tau[1], tau[2]);
             let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
+            if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
+                return Err(SimError::Diverged {
+                    time: self.time,
+                    what: format!(
+                        "water's force on body \"{}\" (its velocity relative to the water is {:.3e} m/s)",
+                        body.name,
+                        vr.norm()
+                    ),
+                });
+            }
             let buoyancy = Vector3::new(0.0, 0.0, rho * body.hydro.volume * g);
             let weight = Vector3::new(0.0, 0.0, -body.mass * g);
             let Some(rb) = self.physics.bodies.get_mut(body.handle) else {

@@ -162,17 +162,23 @@ impl Default for Rates {
 }
 
 /// The kinematic control layer's options.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct KclSpec {
     /// Recompute the arm's part with the measured vehicle velocity (the paper's
     /// arm-vehicle coordination).
     pub coordination: bool,
+    /// The stack's action to start when the first vision estimate arrives (its levels fade
+    /// in over its transition time); none: the stack's first action, if it has any.
+    pub action: Option<String>,
 }
 
 impl Default for KclSpec {
     fn default() -> Self {
-        Self { coordination: true }
+        Self {
+            coordination: true,
+            action: None,
+        }
     }
 }
 

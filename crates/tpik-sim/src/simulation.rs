@@ -53,6 +53,10 @@ pub struct Simulation {
     saturated: bool,
     steps: u64,
     vision_changed: bool,
+    /// The sample of a step whose physics failed.
+    unfinished: Option<Sample>,
+    /// The action to start with the first vision estimate.
+    start_action: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -78,6 +82,27 @@ impl Simulation {
         let stack: StackConfig = tpik_core::config::parse(&stack_text, &stack_file)
             .map_err(tpik_core::dynamic::AnyError::Config)?;
         let controller = robot.controller(&stack, &names, &stack_file)?;
+        let start_action = match &scenario.kcl.action {
+            Some(name) => Some(
+                stack
+                    .actions
+                    .iter()
+                    .position(|a| &a.name == name)
+                    .ok_or_else(|| SimError::Scenario {
+                        scenario: scenario.name.clone(),
+                        field: "kcl.action".into(),
+                        message: format!(
+                            "the stack has no action \"{name}\" (actions: {:?})",
+                            stack
+                                .actions
+                                .iter()
+                                .map(|a| a.name.as_str())
+                                .collect::<Vec<_>>()
+                        ),
+                    })?,
+            ),
+            None => (!stack.actions.is_empty()).then_some(0),
+        };
         let hydro = match &scenario.hydrodynamics {
             Some(h) => {
                 let (text, file) = scenario.read(h)?;
@@ -199,6 +224,8 @@ impl Simulation {
             saturated: false,
             steps: 0,
             vision_changed: false,
+            unfinished: None,
+            start_action,
         })
     }
 
@@ -263,6 +290,9 @@ impl Simulation {
         let mut sample = None;
         if k.is_multiple_of(self.periods.kcl) {
             if let Some(seen) = self.vision.estimate() {
+                if let Some(a) = self.start_action.take() {
+                    self.controller.set_action(a, t)?;
+                }
                 let v = self.navigation.velocity();
                 let measured = self.scenario.kcl.coordination.then(|| {
                     let mut a = [0.0; 6];
@@ -304,7 +334,10 @@ impl Simulation {
             self.plant.set_joint_torques(&torques)?;
         }
 
-        self.plant.step()?;
+        if let Err(e) = self.plant.step() {
+            self.unfinished = sample;
+            return Err(e);
+        }
         self.steps += 1;
         Ok(sample)
     }
@@ -379,7 +412,18 @@ impl Simulation {
         let result = (|| {
             for k in 0..steps {
                 let log_now = self.log_due();
-                let sample = self.step()?;
+                let sample = match self.step() {
+                    Ok(s) => s,
+                    Err(e) => {
+                        if let Some(s) = self.unfinished.take() {
+                            if let Some(l) = logger.as_mut() {
+                                l.sample(&s, self.manipulability_bound())?;
+                            }
+                            run.push(s);
+                        }
+                        return Err(e);
+                    }
+                };
                 if log_now && let Some(l) = logger.as_mut() {
                     l.frame(&self)?;
                 }

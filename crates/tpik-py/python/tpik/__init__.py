@@ -7,9 +7,11 @@ Python, at nearly native speed:
 - :class:`Hierarchy`: the engine, levels of (J, activation, reference) rows;
 - :class:`Robot`: a model loaded from URDF, its kinematics (world ENU, vehicle FLU);
 - :class:`Task`: the task library (joint limits, manipulability, camera centering, ...);
-- :class:`Controller`: a stack of tasks (from a TOML file or Python) stepped from a state.
+- :class:`Controller`: a stack of tasks (from a TOML file or Python) stepped from a state;
+- :mod:`tpik.sim`: scenarios simulated in water (:func:`tpik.sim.run_scenario`).
 """
 
+from . import sim
 from ._tpik import (
     MAX_DOF,
     Controller,
@@ -30,4 +32,5 @@ __all__ = [
     "Task",
     "TaskState",
     "__version__",
+    "sim",
 ]

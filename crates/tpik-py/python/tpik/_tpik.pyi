@@ -7,6 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from . import sim as sim  # the native submodule tpik._tpik.sim, re-exported as tpik.sim
+
 Array = npt.NDArray[np.float64]
 Frame = str | int
 

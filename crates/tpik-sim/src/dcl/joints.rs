@@ -17,11 +17,12 @@ pub struct JointGains {
 }
 
 impl Default for JointGains {
-    /// 500 Hz, 20 rad/s.
+    /// 500 Hz, 10 rad/s: fast against the kinematic layer's 100 Hz, gentle enough that the
+    /// arm's reaction torques at the vision's 2 Hz steps do not shake the vehicle.
     fn default() -> Self {
         Self {
             rate: 500.0,
-            bandwidth: 20.0,
+            bandwidth: 10.0,
         }
     }
 }

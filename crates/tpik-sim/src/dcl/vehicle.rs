@@ -22,12 +22,13 @@ pub struct VehicleGains {
 }
 
 impl Default for VehicleGains {
-    /// 100 Hz; 1 rad/s on every axis (well below the thrusters' 5 rad/s lag).
+    /// 100 Hz; 1 rad/s on the linear axes, 2 rad/s on the angular ones (below the
+    /// thrusters' 5 rad/s lag; the attitude must reject the arm's reaction torques).
     fn default() -> Self {
         Self {
             rate: 100.0,
             linear_bandwidth: 1.0,
-            angular_bandwidth: 1.0,
+            angular_bandwidth: 2.0,
         }
     }
 }

@@ -1,0 +1,70 @@
+//! Criterion benchmark of the simulator: the closed-loop `trident` scenario (physics at
+//! 1 kHz, sensors, the DCL and the KCL at their rates, no log) over its first 10 simulated
+//! seconds, the approach with every level at work; and the parts of one simulated
+//! millisecond. The real-time factor is 10 s over the median of `trident_closed_loop_10s`
+//! (`python3 benches/report.py` prints it).
+
+use std::hint::black_box;
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use tpik::sim::Simulation;
+use tpik::sim::plant::Plant;
+use tpik::sim::scenario::Scenario;
+use tpik::sim::water::hydrodynamics::HydroFile;
+
+/// Simulated steps of the closed-loop run: 10 s at 1 kHz.
+const STEPS: usize = 10_000;
+
+fn trident() -> Simulation {
+    Simulation::new(Scenario::load("trident", &[]).unwrap()).unwrap()
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulation");
+    g.sample_size(10);
+    g.bench_function("trident_closed_loop_10s", |b| {
+        b.iter_batched(
+            trident,
+            |mut sim| {
+                for _ in 0..STEPS {
+                    black_box(sim.step().unwrap());
+                }
+                sim
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    g.finish();
+}
+
+fn parts(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulation_step");
+    // one step of the whole loop, averaged over a simulated second from the start
+    g.bench_function("closed_loop_1ms", |b| {
+        b.iter_batched(
+            trident,
+            |mut sim| {
+                for _ in 0..1000 {
+                    black_box(sim.step().unwrap());
+                }
+                sim
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    // the plant alone: hydrodynamics on every body, thrusters, rapier's multibody step
+    let hydro = HydroFile::parse(
+        include_str!("../urdf/trident.hydro.toml"),
+        "trident.hydro.toml",
+    )
+    .unwrap();
+    let mut plant: Plant = Plant::builder(include_str!("../urdf/trident.urdf"), "trident.urdf")
+        .hydrodynamics(hydro)
+        .build()
+        .unwrap();
+    g.bench_function("plant_1ms", |b| b.iter(|| plant.step().unwrap()));
+    g.finish();
+}
+
+criterion_group!(benches, closed_loop, parts);
+criterion_main!(benches);

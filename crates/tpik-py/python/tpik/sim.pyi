@@ -1,0 +1,127 @@
+"""Type stubs of tpik.sim (the native submodule tpik._tpik.sim)."""
+
+from __future__ import annotations
+
+import os
+from typing import TypedDict
+
+import numpy as np
+import numpy.typing as npt
+
+Array = npt.NDArray[np.float64]
+OverrideValue = bool | int | float | str | list[OverrideValue] | tuple[OverrideValue, ...]
+
+class _Summary(TypedDict):
+    """`Run.summary` (a plain dict at run time)."""
+
+    success: bool
+    grasped_at: float | None
+    min_joint_margin: float
+    min_manipulability: float
+    max_qdot_step: float
+    rms_error: float
+    final_error: float
+    real_time_factor: float
+
+class Run:
+    """A run of a scenario: one row per kinematic-controller step (k rows), read-only."""
+
+    @property
+    def time(self) -> Array:
+        """Simulated time of every sample (s), (k,)."""
+    @property
+    def q(self) -> Array:
+        """Joint positions, (k, dof), columns in `joint_names` order."""
+    @property
+    def qdot(self) -> Array:
+        """Joint velocities, (k, dof)."""
+    @property
+    def qdot_ref(self) -> Array:
+        """The kinematic controller's joint velocity reference, (k, dof)."""
+    @property
+    def vehicle_pose(self) -> Array:
+        """The vehicle's pose (world ENU, homogeneous), (k, 4, 4)."""
+    @property
+    def vehicle_velocity(self) -> Array:
+        """The vehicle's velocity (its frame FLU: linear, angular), (k, 6)."""
+    @property
+    def vehicle_reference(self) -> Array:
+        """The vehicle velocity the dynamic layer was asked to track, (k, 6)."""
+    @property
+    def manipulability(self) -> Array:
+        """The stack's manipulability (NaN without the task), (k,)."""
+    @property
+    def ee_position_error(self) -> Array:
+        """The goal frame's distance to its goal (m), (k,)."""
+    @property
+    def ee_angle_error(self) -> Array:
+        """The goal frame's angle to its goal orientation (rad), (k,)."""
+    @property
+    def vision_update(self) -> npt.NDArray[np.bool_]:
+        """Whether a new vision estimate arrived since the previous sample, (k,)."""
+    @property
+    def current(self) -> Array:
+        """The water current (world, m/s), (k, 3)."""
+    @property
+    def thrusts(self) -> Array:
+        """Every thruster's thrust (N), (k, n_thrusters)."""
+    @property
+    def torques(self) -> Array:
+        """Every joint's torque (N m), (k, dof)."""
+    @property
+    def activations(self) -> dict[str, Array]:
+        """Every task's largest activation: task name -> (k,) array."""
+    @property
+    def joint_names(self) -> list[str]:
+        """Arm joint names, in the columns' order."""
+    @property
+    def task_names(self) -> list[str]:
+        """Task names, the keys of `activations`."""
+    @property
+    def lower_limits(self) -> Array:
+        """Lower joint limits, (dof,)."""
+    @property
+    def upper_limits(self) -> Array:
+        """Upper joint limits, (dof,)."""
+    @property
+    def velocity_limits(self) -> Array:
+        """Joint velocity limits, (dof,)."""
+    @property
+    def manipulability_bound(self) -> float | None:
+        """The stack's lowest allowed manipulability, or None without the task."""
+    @property
+    def success(self) -> bool:
+        """Whether the goal was met (reached and held, or held within tolerance)."""
+    @property
+    def grasped_at(self) -> float | None:
+        """When the goal was reached to stay (s), or None."""
+    @property
+    def summary(self) -> _Summary:
+        """success, grasped_at, min_joint_margin, min_manipulability, max_qdot_step,
+        rms_error, final_error, real_time_factor."""
+    @property
+    def simulated(self) -> float:
+        """Simulated time (s)."""
+    @property
+    def wall_time(self) -> float:
+        """Wall-clock time of the run (s)."""
+    @property
+    def scenario(self) -> str:
+        """The scenario's name."""
+    @property
+    def seed(self) -> int:
+        """Its seed."""
+
+def run_scenario(
+    name: str | os.PathLike[str],
+    seed: int = 0,
+    duration: float | None = None,
+    log: str | os.PathLike[str] | None = None,
+    **overrides: OverrideValue,
+) -> Run:
+    """Runs a scenario (built-in name or TOML path); keywords override its fields, `__`
+    standing for `.`. Raises ValueError (bad scenario, field or value, or a failed run, the
+    partial Run in the exception's `run` attribute) or TypeError (unsupported value)."""
+
+def scenarios() -> list[str]:
+    """The built-in scenarios' names."""

@@ -1,0 +1,196 @@
+//! The main job as a user runs it: the `tpik` binary on the simulated TRIDENT mission writes
+//! its log and plots and prints its summary; bad input exits 2 naming the culprit.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
+const MCAP_MAGIC: [u8; 8] = [0x89, b'M', b'C', b'A', b'P', b'0', b'\r', b'\n'];
+
+/// A fresh folder under cargo's temporary directory for integration tests.
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).expect("the old output folder is removable");
+    }
+    dir
+}
+
+fn tpik(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tpik"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the tpik binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Width and height from a PNG's IHDR chunk, after checking the signature.
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        bytes.len() > 24,
+        "{} is too short for a PNG",
+        path.display()
+    );
+    assert_eq!(bytes[..8], PNG_SIGNATURE, "{} is not a PNG", path.display());
+    assert_eq!(&bytes[12..16], b"IHDR", "{}: no IHDR first", path.display());
+    let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+    // A blank canvas of this size compresses to a few kB; a drawn figure is far larger.
+    assert!(
+        bytes.len() > 20_000,
+        "{} holds only {} bytes: a blank figure?",
+        path.display(),
+        bytes.len()
+    );
+    (be(&bytes[16..20]), be(&bytes[20..24]))
+}
+
+#[test]
+fn trident_writes_log_plots_and_summary() {
+    let out = fresh_dir("main_job_trident");
+    let run = tpik(&["--out", out.to_str().expect("a UTF-8 path")]);
+    let stdout = text(&run.stdout);
+    let stderr = text(&run.stderr);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "stdout:\n{stdout}\nstderr:\n{stderr}"
+    );
+    for line in [
+        "tpik: scenario trident (seed 0",
+        "grasped:                    yes, at t = ",
+        "min joint-limit margin:     ",
+        "min manipulability μ:       ",
+        "bound μ_min = 0.015: above it",
+        "max step in q̇ reference:    ",
+        "end-effector error:         final ",
+        "real-time factor:           ",
+        "result: success",
+    ] {
+        assert!(stdout.contains(line), "no `{line}` in:\n{stdout}");
+    }
+    for name in [
+        "fig3_activations.png",
+        "fig4_qdot.png",
+        "fig5_manipulability.png",
+    ] {
+        let path = out.join(name);
+        assert!(
+            stdout.contains(&format!("plot: {}", path.display())),
+            "{name} not reported:\n{stdout}"
+        );
+        let (w, h) = png_size(&path);
+        assert!(
+            (400..=4000).contains(&w) && (300..=4000).contains(&h),
+            "{name} is {w}x{h}"
+        );
+    }
+    let log = out.join("trident.mcap");
+    let bytes = std::fs::read(&log).unwrap_or_else(|e| panic!("{}: {e}", log.display()));
+    assert!(bytes.len() > 1000, "the log holds {} bytes", bytes.len());
+    assert_eq!(bytes[..8], MCAP_MAGIC, "the log does not start as MCAP");
+    assert_eq!(
+        bytes[bytes.len() - 8..],
+        MCAP_MAGIC,
+        "the log does not end as MCAP"
+    );
+}
+
+#[test]
+fn no_log_no_plots_writes_nothing() {
+    let out = fresh_dir("main_job_nothing");
+    let run = tpik(&[
+        "--out",
+        out.to_str().expect("a UTF-8 path"),
+        "--no-log",
+        "--no-plots",
+        "--duration",
+        "1",
+    ]);
+    let stdout = text(&run.stdout);
+    assert_eq!(
+        run.status.code(),
+        Some(1),
+        "a 1 s run cannot grasp:\n{stdout}"
+    );
+    assert!(
+        stdout.contains("grasped:                    NO"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("result: FAILED"), "{stdout}");
+    assert!(!out.exists(), "{} was made", out.display());
+}
+
+#[test]
+fn unknown_scenario_exits_2_naming_it() {
+    let out = fresh_dir("main_job_unknown");
+    let run = tpik(&[
+        "--scenario",
+        "nonexistent",
+        "--out",
+        out.to_str().expect("a UTF-8 path"),
+    ]);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("nonexistent"), "{stderr}");
+    assert!(!out.exists(), "{} was made", out.display());
+}
+
+#[test]
+fn unknown_field_exits_2_naming_it() {
+    let run = tpik(&["--set", "foo=1", "--no-log", "--no-plots"]);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("unknown field `foo`"), "{stderr}");
+}
+
+#[test]
+fn malformed_override_exits_2() {
+    let run = tpik(&["--set", "foo", "--no-log", "--no-plots"]);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("`foo` is not KEY=VALUE"), "{stderr}");
+}
+
+#[test]
+fn overrides_reach_the_scenario() {
+    let run = tpik(&[
+        "--set",
+        "seed=5",
+        "--seed",
+        "7",
+        "--set",
+        "duration=30",
+        "--duration",
+        "0.5",
+        "--no-log",
+        "--no-plots",
+    ]);
+    let stdout = text(&run.stdout);
+    assert_eq!(run.status.code(), Some(1), "{stdout}");
+    assert!(
+        stdout.contains("scenario trident (seed 7, at most 0.5 s)"),
+        "--seed and --duration win over --set:\n{stdout}"
+    );
+    assert!(stdout.contains("simulated 0.50 s"), "{stdout}");
+}
+
+#[test]
+fn kinematic_mission_is_still_there() {
+    let run = tpik(&["--kinematic"]);
+    let stdout = text(&run.stdout);
+    assert_eq!(run.status.code(), Some(0), "{stdout}{}", text(&run.stderr));
+    assert!(stdout.contains("tpik: kinematic TRIDENT grasp"), "{stdout}");
+    assert!(stdout.contains("t [s]"), "{stdout}");
+    assert!(stdout.contains("grasp pose reached at t = "), "{stdout}");
+}
+
+#[test]
+fn kinematic_rejects_simulator_options() {
+    let run = tpik(&["--kinematic", "--no-plots"]);
+    assert_eq!(run.status.code(), Some(2), "{}", text(&run.stderr));
+}
