@@ -41,7 +41,7 @@ use crate::model::urdf::Names;
 use crate::model::{ManipulabilityRows, Model};
 use crate::scalar::Real;
 use crate::tasks::{
-    Altitude, AnyTask, ArmPosture, CameraCentering, FrameOrientation, FramePosition, Goal,
+    Altitude, AnyTask, ArmPosture, CameraCentering, Closure, FrameOrientation, FramePosition, Goal,
     HorizontalDistance, JointLimits, ManipulabilityTask, Tilt, VehicleHeading,
 };
 
@@ -361,6 +361,17 @@ pub enum TaskConfig {
         /// Gain.
         gain: f64,
     },
+    /// Two hands holding one object (eqs. 26-29): frame `b` held at `relative` in `a`.
+    Closure {
+        /// The first grasp frame (a link name).
+        a: String,
+        /// The second grasp frame.
+        b: String,
+        /// The pose of `b` in `a` to hold.
+        relative: PoseConfig,
+        /// Gain of the drift correction.
+        gain: f64,
+    },
 }
 
 impl TaskConfig {
@@ -377,6 +388,7 @@ impl TaskConfig {
             TaskConfig::FrameOrientation { .. } => "frame_orientation",
             TaskConfig::VehicleHeading { .. } => "vehicle_heading",
             TaskConfig::ArmPosture { .. } => "arm_posture",
+            TaskConfig::Closure { .. } => "closure",
         }
     }
 }
@@ -671,6 +683,36 @@ impl StackConfig {
                         TaskConfig::ArmPosture { reference, gain } => {
                             let r: Vec<T> = reference.iter().map(|v| t(*v)).collect();
                             AnyTask::ArmPosture(ArmPosture::new(&r, t(*gain)).map_err(e)?)
+                        }
+                        TaskConfig::Closure {
+                            a,
+                            b,
+                            relative,
+                            gain,
+                        } => {
+                            if !relative
+                                .xyz
+                                .iter()
+                                .chain(&relative.rpy)
+                                .all(|v| v.is_finite())
+                            {
+                                return Err(ConfigError {
+                                    file: file.into(),
+                                    element: element.clone(),
+                                    field: "relative".into(),
+                                    message: "the relative pose is not finite".into(),
+                                });
+                            }
+                            AnyTask::Closure(
+                                Closure::new(
+                                    &model,
+                                    frame(&element, "a", a)?,
+                                    frame(&element, "b", b)?,
+                                    pose(relative),
+                                    t(*gain),
+                                )
+                                .map_err(e)?,
+                            )
                         }
                     })
                 })();

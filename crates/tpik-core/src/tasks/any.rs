@@ -1,7 +1,7 @@
 //! Every task of the library as one type, so a configured stack is plain data.
 
 use super::{
-    Altitude, ArmPosture, CameraCentering, Context, FrameOrientation, FramePosition,
+    Altitude, ArmPosture, CameraCentering, Closure, Context, FrameOrientation, FramePosition,
     HorizontalDistance, JointLimits, ManipulabilityTask, Rows, Task, TaskState, Tilt,
     VehicleHeading,
 };
@@ -31,6 +31,8 @@ pub enum AnyTask<T: Real, const N: usize> {
     VehicleHeading(VehicleHeading<T>),
     /// [`ArmPosture`].
     ArmPosture(ArmPosture<T, N>),
+    /// [`Closure`].
+    Closure(Closure<T>),
 }
 
 macro_rules! each {
@@ -46,6 +48,7 @@ macro_rules! each {
             AnyTask::FrameOrientation($t) => $e,
             AnyTask::VehicleHeading($t) => $e,
             AnyTask::ArmPosture($t) => $e,
+            AnyTask::Closure($t) => $e,
         }
     };
 }

@@ -8,6 +8,7 @@
 mod altitude;
 mod any;
 mod camera;
+mod closure;
 mod distance;
 mod frame_orientation;
 mod frame_position;
@@ -22,6 +23,7 @@ use nalgebra::{Isometry3, SVector, Vector3};
 pub use altitude::Altitude;
 pub use any::AnyTask;
 pub use camera::CameraCentering;
+pub use closure::Closure;
 pub use distance::HorizontalDistance;
 pub use frame_orientation::FrameOrientation;
 pub use frame_position::FramePosition;
