@@ -42,5 +42,45 @@ fn step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step);
+/// The dual-arm transport stack (config/trident_dual.toml on urdf/trident_dual.urdf, 20 DOF):
+/// closure, joint limits of both arms, two-row manipulability, tilt, the object's pose. The
+/// state: both hands on the object, mid-way to a goal 2 m away (its levels all at work).
+fn dual(c: &mut Criterion) {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    use tpik::core::config;
+    use tpik::core::model::urdf;
+    let (model, names) = urdf::load::<f64, 20, 32>("urdf/trident_dual.urdf").unwrap();
+    let mut ctl = config::load("config/trident_dual.toml")
+        .unwrap()
+        .build::<f64, 20, 32, 12, 16>(model, &names, "config/trident_dual.toml")
+        .unwrap();
+    let q = [
+        -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433,
+        -1.319, -0.015,
+    ];
+    let input = Input {
+        q: &q,
+        vehicle: Isometry3::translation(0.0, 0.0, 3.0),
+        object: Isometry3::from_parts(
+            Translation3::new(2.0, 0.5, 1.5),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
+        ),
+        vehicle_velocity: None,
+        time: 1.0,
+    };
+    let mut g = c.benchmark_group("controller_step_dual");
+    g.bench_function("transport", |b| {
+        b.iter(|| *black_box(ctl.step(black_box(&input)).unwrap()))
+    });
+    let coordinated = Input {
+        vehicle_velocity: Some(Vector6::repeat(0.01)),
+        ..input
+    };
+    g.bench_function("transport/coordinated", |b| {
+        b.iter(|| *black_box(ctl.step(black_box(&coordinated)).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, step, dual);
 criterion_main!(benches);

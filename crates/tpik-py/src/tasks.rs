@@ -53,6 +53,7 @@ impl Task {
                 | TaskConfig::FrameOrientation { .. }
                 | TaskConfig::VehicleHeading { .. }
                 | TaskConfig::ArmPosture { .. }
+                | TaskConfig::Closure { .. }
         )
     }
 }
@@ -192,6 +193,27 @@ impl Task {
         Ok(Self {
             config: TaskConfig::ArmPosture {
                 reference: vector(reference, "reference", None)?,
+                gain,
+            },
+        })
+    }
+
+    /// Two hands holding one object (eqs. 26-29): frame `b` held at `relative` (a 4×4 pose
+    /// of `b` in `a`), six equality rows, drift corrected with `gain`.
+    #[staticmethod]
+    #[pyo3(signature = (a, b, relative, gain = 1.0))]
+    fn closure(a: String, b: String, relative: &Bound<'_, PyAny>, gain: f64) -> PyResult<Self> {
+        let p = pose(relative, "relative")?;
+        let (r, pitch, y) = p.rotation.euler_angles();
+        let t = p.translation.vector;
+        Ok(Self {
+            config: TaskConfig::Closure {
+                a,
+                b,
+                relative: PoseConfig {
+                    xyz: [t.x, t.y, t.z],
+                    rpy: [r, pitch, y],
+                },
                 gain,
             },
         })
