@@ -19,7 +19,7 @@ use tpik::sim::{Run, Scenario, Simulation};
 #[derive(Parser, Debug)]
 #[command(version, about)]
 struct Args {
-    /// A built-in scenario (trident, station_keeping) or a scenario file.
+    /// A built-in scenario (trident, station_keeping, dual_arm_transport) or a scenario file.
     #[arg(long, default_value = "trident")]
     scenario: String,
     /// Seed of every random process (overrides the scenario's `seed`).
@@ -152,6 +152,7 @@ fn summary(run: &Run, scenario: &Scenario) {
             scenario.goal.settle,
             scenario.goal.tolerance
         ),
+        GoalKind::Transport => transport_summary(run, scenario),
     }
     match min_margin(run) {
         Some((m, joint)) => println!(
@@ -182,6 +183,56 @@ fn summary(run: &Run, scenario: &Scenario) {
         s.final_error, s.rms_error, scenario.goal.settle
     );
     println!("real-time factor:           {:.1}x", s.real_time_factor);
+}
+
+/// The payload's figures: where it ended, the closure violation, the joint torques.
+fn transport_summary(run: &Run, scenario: &Scenario) {
+    let s = &run.summary;
+    let g = &scenario.goal;
+    let deg = g.angle_tolerance.unwrap_or(f64::NAN).to_degrees();
+    match s.grasped_at {
+        Some(t) => println!(
+            "transported:                yes, at t = {t:.2} s (payload within {} m and {deg:.1}° of the target for {} s)",
+            g.tolerance, g.hold
+        ),
+        None => println!(
+            "transported:                NO (payload not within {} m and {deg:.1}° of the target for {} s)",
+            g.tolerance, g.hold
+        ),
+    }
+    println!(
+        "payload error:              final {:.4} m, {:.2}°",
+        s.final_error,
+        s.final_angle_error.to_degrees()
+    );
+    println!(
+        "closure violation:          max {:.2} mm, {:.3}° (hands' relative pose; tolerance {} mm){}; payload joints max {:.2} mm, {:.3}°",
+        s.max_closure_position.unwrap_or(0.0) * 1e3,
+        s.max_closure_angle.unwrap_or(0.0).to_degrees(),
+        g.closure_tolerance * 1e3,
+        if s.max_closure_position
+            .is_some_and(|c| c <= g.closure_tolerance)
+        {
+            ""
+        } else {
+            ": EXCEEDED"
+        },
+        s.max_grip_position.unwrap_or(0.0) * 1e3,
+        s.max_grip_angle.unwrap_or(0.0).to_degrees()
+    );
+    let peaks: Vec<String> = run
+        .peak_torques()
+        .iter()
+        .map(|t| format!("{t:.1}"))
+        .collect();
+    println!(
+        "peak joint torque:          {:.1} N m (joint {}); per joint [{}] N m",
+        s.peak_torque.0,
+        run.joint_names
+            .get(s.peak_torque.1)
+            .map_or("?", String::as_str),
+        peaks.join(", ")
+    );
 }
 
 /// Draws the plots unless told not to; reports what was written.

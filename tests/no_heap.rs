@@ -117,8 +117,8 @@ fn a_dual_arm_transport_allocates_nothing() {
     );
     let mut vehicle = Isometry3::translation(0.0, 0.0, 3.0);
     let mut q = [
-        -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433,
-        -1.319, -0.015,
+        -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433, -1.319,
+        -0.015,
     ];
     let start = allocations();
     for k in 0..10_000 {
@@ -139,5 +139,9 @@ fn a_dual_arm_transport_allocates_nothing() {
         vehicle.rotation *=
             UnitQuaternion::from_scaled_axis(Vector3::new(out.y[17], out.y[18], out.y[19]) * 0.01);
     }
-    assert_eq!(allocations() - start, 0, "dual-arm controller steps allocated");
+    assert_eq!(
+        allocations() - start,
+        0,
+        "dual-arm controller steps allocated"
+    );
 }

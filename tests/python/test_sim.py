@@ -25,6 +25,13 @@ SUMMARY_KEYS = {
     "max_qdot_step",
     "rms_error",
     "final_error",
+    "final_angle_error",
+    "max_closure_position",
+    "max_closure_angle",
+    "max_grip_position",
+    "max_grip_angle",
+    "peak_torque",
+    "peak_torque_joint",
     "real_time_factor",
 }
 
@@ -48,7 +55,7 @@ def run(logged):
 
 
 def test_module():
-    assert tpik.sim.scenarios() == ["trident", "station_keeping"]
+    assert tpik.sim.scenarios() == ["trident", "station_keeping", "dual_arm_transport"]
     assert tpik.sim.run_scenario is run_scenario
     assert tpik.sim.Run is Run
     assert tpik._tpik.sim.run_scenario is run_scenario
@@ -275,3 +282,20 @@ def test_gil_released():
     assert elapsed >= wall
     assert longest < 0.25 * wall, (longest, wall)
     assert n / elapsed > 0.2 * pace, (n, elapsed, pace)
+
+
+def test_trident_has_no_payload_figures(run):
+    for key in ("max_closure_position", "max_closure_angle", "max_grip_position"):
+        assert run.summary[key] is None
+
+
+def test_dual_arm_transport_from_python():
+    run = tpik.sim.run_scenario("dual_arm_transport", seed=1)
+    s = run.summary
+    assert run.success and s["success"]
+    assert run.q.shape[1] == 14 and run.qdot_ref.shape[1] == 14
+    assert s["final_error"] <= 0.02 and np.degrees(s["final_angle_error"]) <= 2.0
+    assert 0.0 <= s["max_closure_position"] <= 0.005
+    assert 0.0 < s["peak_torque"] < 120.0
+    assert np.all(run.q >= run.lower_limits) and np.all(run.q <= run.upper_limits)
+    assert any(name.startswith("closure") for name in run.activations)

@@ -204,7 +204,9 @@ impl Run {
 
     /// The figures the run is judged by (a new dict on every access): success, grasped_at,
     /// min_joint_margin, min_manipulability (after the 5 s transient), max_qdot_step,
-    /// rms_error (after the scenario's settling time), final_error, real_time_factor.
+    /// rms_error (after the scenario's settling time), final_error, final_angle_error (rad),
+    /// max_closure_position / max_closure_angle and max_grip_position / max_grip_angle (with a
+    /// payload, else None), peak_torque (N m) and peak_torque_joint, real_time_factor.
     #[getter]
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = &self.summary;
@@ -216,6 +218,13 @@ impl Run {
         d.set_item("max_qdot_step", s.max_qdot_step)?;
         d.set_item("rms_error", s.rms_error)?;
         d.set_item("final_error", s.final_error)?;
+        d.set_item("final_angle_error", s.final_angle_error)?;
+        d.set_item("max_closure_position", s.max_closure_position)?;
+        d.set_item("max_closure_angle", s.max_closure_angle)?;
+        d.set_item("max_grip_position", s.max_grip_position)?;
+        d.set_item("max_grip_angle", s.max_grip_angle)?;
+        d.set_item("peak_torque", s.peak_torque.0)?;
+        d.set_item("peak_torque_joint", s.peak_torque.1)?;
         d.set_item("real_time_factor", s.real_time_factor)?;
         Ok(d)
     }

@@ -44,10 +44,14 @@ fn main() {
             println!("vehicle {:?}", last.vehicle_pose);
             for s in run.samples.iter().step_by(200) {
                 println!(
-                    "t={:5.1} err={:.3} ang={:.3} mu={:.4} vref={:.3?} v={:.3?} act={:.2?}",
+                    "t={:5.1} err={:.3} ang={:.3} closure={:.2e}/{:.2e} grip={:.2e} tau={:.0?} mu={:.4} vref={:.3?} v={:.3?} act={:.2?}",
                     s.time,
                     s.ee_position_error,
                     s.ee_angle_error,
+                    s.closure_position_error,
+                    s.closure_angle_error,
+                    s.grip_position_error,
+                    s.torques,
                     s.manipulability,
                     s.vehicle_reference.as_slice(),
                     s.vehicle_velocity.as_slice(),

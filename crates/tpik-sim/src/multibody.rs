@@ -23,6 +23,9 @@ use crate::water::hydrodynamics::{HydroFile, Hydrodynamics, Shape};
 pub const ROBOT_GROUP: Group = Group::GROUP_1;
 /// Collision group of the environment (seafloor, object).
 pub const ENVIRONMENT_GROUP: Group = Group::GROUP_2;
+/// Collision group of a payload the hands hold: it touches the environment, never the robot
+/// (its joints to the hands would fight the contacts).
+pub const PAYLOAD_GROUP: Group = Group::GROUP_3;
 
 /// A rigid body of the multibody: one moving part (a URDF link and the links fixed to it).
 #[derive(Clone, Debug)]

@@ -1,7 +1,9 @@
 //! The physical system: the multibody in its water, with the seafloor and the object, driven
-//! by the thrusters and the joint actuators. One [`Plant::step`] applies every force of the
-//! water (drag on the velocity relative to the current, buoyancy, weight), the thrusts and the
-//! joint torques, and advances rapier by one physics step.
+//! by the thrusters and the joint actuators, and optionally a payload both hands hold (a
+//! separate rigid body fixed to the two grasp links by impulse joints: the closed kinematic
+//! loop a reduced-coordinate multibody cannot express). One [`Plant::step`] applies every
+//! force of the water (drag on the velocity relative to the current, buoyancy, weight), the
+//! thrusts and the joint torques, and advances rapier by one physics step.
 
 use std::path::Path;
 
@@ -10,9 +12,10 @@ use rapier3d_f64::prelude::*;
 
 use crate::convert;
 use crate::error::SimError;
-use crate::multibody::{ENVIRONMENT_GROUP, JointKind, Multibody, ROBOT_GROUP};
+use crate::multibody::{ENVIRONMENT_GROUP, JointKind, Multibody, PAYLOAD_GROUP, ROBOT_GROUP};
 use crate::thrusters::Thrusters;
-use crate::water::{Current, HydroFile, Water};
+use crate::water::hydrodynamics::Shape;
+use crate::water::{Buoyancy, Current, HydroFile, Hydrodynamics, Water};
 
 /// The seafloor's extent (m): a square centred on the world's origin, its top at z = 0.
 pub const SEAFLOOR: f64 = 200.0;
@@ -24,6 +27,54 @@ pub struct Object {
     pub pose: Isometry3<f64>,
     /// Its edges (m).
     pub size: Vector3<f64>,
+}
+
+/// A payload to hold: a uniform box fixed to two frames of the robot at the start.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PayloadConfig {
+    /// Its edges (m); its frame is its centre.
+    pub size: Vector3<f64>,
+    /// Its mass less that of the water it displaces (kg).
+    pub mass_in_water: f64,
+    /// The two URDF links that hold it.
+    pub held_by: [String; 2],
+    /// The pose of `held_by[0]` in the payload's frame.
+    pub grasp: Isometry3<f64>,
+    /// Drag coefficient of its faces.
+    pub drag_coefficient: f64,
+}
+
+/// The payload in the plant.
+#[derive(Clone, Debug)]
+pub struct Payload {
+    /// Its rapier body.
+    pub handle: RigidBodyHandle,
+    /// Its edges (m).
+    pub size: Vector3<f64>,
+    /// True mass (kg).
+    pub mass: f64,
+    /// The mass rapier moves, true plus added (kg).
+    pub moved_mass: f64,
+    /// Its inertia about its centre with the added inertia (body axes).
+    pub moved_inertia: nalgebra::Matrix3<f64>,
+    /// Its hydrodynamic parameters (from its shape).
+    pub hydro: Hydrodynamics,
+    /// The two frames holding it.
+    pub held_by: [String; 2],
+    /// The robot's bodies those frames belong to.
+    pub bodies: [usize; 2],
+    /// Each holding frame's pose in the payload's frame (from the start's kinematics).
+    pub grasps: [Isometry3<f64>; 2],
+    /// The impulse joints.
+    pub joints: [ImpulseJointHandle; 2],
+    /// The pose of the second holding frame in the first's at the start.
+    pub start_relative: Isometry3<f64>,
+}
+
+/// How far a pose drifted from another: (distance m, angle rad).
+pub fn drift(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
+    let d = a.inverse() * b;
+    (d.translation.vector.norm(), d.rotation.angle())
 }
 
 /// The vehicle-manipulator in the water, with its environment.
@@ -40,6 +91,8 @@ pub struct Plant {
     pub thrusters: Thrusters,
     /// The object on the seafloor, if any.
     pub object: Option<Object>,
+    /// The payload the hands hold, if any.
+    pub payload: Option<Payload>,
     torques: Vec<f64>,
     time: f64,
 }
@@ -57,9 +110,24 @@ pub struct PlantBuilder {
     dt: f64,
     seafloor: bool,
     object: Option<Object>,
+    payload: Option<PayloadConfig>,
+    solver_iterations: usize,
 }
 
 impl PlantBuilder {
+    /// A payload held by two frames from the start (default: none).
+    pub fn payload(mut self, payload: PayloadConfig) -> Self {
+        self.payload = Some(payload);
+        self
+    }
+
+    /// rapier's solver iterations per step (default 1: the multibody's joints are exact; a
+    /// payload's impulse joints and the contacts converge with it).
+    pub fn solver_iterations(mut self, iterations: usize) -> Self {
+        self.solver_iterations = iterations;
+        self
+    }
+
     /// The hydrodynamic side file (default: every body from its shapes, neutrally buoyant).
     pub fn hydrodynamics(mut self, hydro: HydroFile) -> Self {
         self.hydro = hydro;
@@ -118,8 +186,14 @@ impl PlantBuilder {
         physics.gravity = rapier3d_f64::math::Vector::ZERO;
         physics.integration_parameters.dt = dt;
         // the multibody's joints are exact (reduced coordinates); the solver's iterations
-        // only serve contacts and joint limits: one substep per physics step
-        physics.integration_parameters.num_solver_iterations = 1;
+        // only serve contacts, joint limits and impulse joints (a payload's): one by default
+        if !(1..=64).contains(&self.solver_iterations) {
+            return Err(SimError::Invalid {
+                what: "solver iterations".into(),
+                message: format!("{}: must be in 1..=64", self.solver_iterations),
+            });
+        }
+        physics.integration_parameters.num_solver_iterations = self.solver_iterations;
         let q = match self.q {
             Some(q) => q,
             None => vec![0.0; tpik_core::model::urdf::actuated_joints_of(&self.urdf, &self.file)?],
@@ -133,8 +207,11 @@ impl PlantBuilder {
             &self.vehicle,
             &q,
         )?;
-        let environment =
-            InteractionGroups::new(ENVIRONMENT_GROUP, ROBOT_GROUP, InteractionTestMode::And);
+        let environment = InteractionGroups::new(
+            ENVIRONMENT_GROUP,
+            ROBOT_GROUP | PAYLOAD_GROUP,
+            InteractionTestMode::And,
+        );
         if self.seafloor {
             physics.insert(
                 RigidBodyBuilder::fixed()
@@ -158,6 +235,10 @@ impl PlantBuilder {
                     .collision_groups(environment),
             );
         }
+        let payload = match &self.payload {
+            Some(p) => Some(attach(p, &robot, &mut physics, &self.water)?),
+            None => None,
+        };
         let torques = vec![0.0; robot.dof()];
         Ok(Plant {
             physics,
@@ -166,10 +247,130 @@ impl PlantBuilder {
             current: self.current,
             thrusters: self.thrusters,
             object: self.object,
+            payload,
             torques,
             time: 0.0,
         })
     }
+}
+
+/// The payload's body, placed where `held_by[0]` holds it, fixed to both holding links.
+fn attach(
+    p: &PayloadConfig,
+    robot: &Multibody,
+    physics: &mut PhysicsWorld,
+    water: &Water,
+) -> Result<Payload, SimError> {
+    let bad = |message: String| SimError::Invalid {
+        what: "payload".into(),
+        message,
+    };
+    let volume = p.size.x * p.size.y * p.size.z;
+    let mass = water.density * volume + p.mass_in_water;
+    if !(p.size.iter().all(|v| v.is_finite() && *v > 0.0) && mass.is_finite() && mass > 0.0) {
+        return Err(bad(format!(
+            "size {:?} and mass in water {} kg: the edges must be > 0, its mass > 0",
+            p.size.as_slice(),
+            p.mass_in_water
+        )));
+    }
+    let mut holders = [(0usize, Isometry3::identity()); 2];
+    for (k, name) in p.held_by.iter().enumerate() {
+        holders[k] = robot
+            .bodies
+            .iter()
+            .enumerate()
+            .find_map(|(b, body)| {
+                body.frames
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map(|(_, off)| (b, *off))
+            })
+            .ok_or_else(|| bad(format!("held by \"{name}\": no such link in the model")))?;
+        if holders[k].0 == 0 {
+            return Err(bad(format!(
+                "held by \"{name}\": a link of the vehicle's own body (a hand must hold it)"
+            )));
+        }
+    }
+    let shape = Shape::Box { size: p.size };
+    let hydro = Hydrodynamics::from_shapes(
+        &[(shape, Isometry3::identity())],
+        mass,
+        &Vector3::zeros(),
+        water.density,
+        Buoyancy::Geometry,
+        p.drag_coefficient,
+    );
+    let s = p.size;
+    let inertia = nalgebra::Matrix3::from_diagonal(&Vector3::new(
+        mass * (s.y * s.y + s.z * s.z) / 12.0,
+        mass * (s.x * s.x + s.z * s.z) / 12.0,
+        mass * (s.x * s.x + s.y * s.y) / 12.0,
+    ));
+    let moved_mass = mass + hydro.isotropic_added_mass();
+    let moved_inertia = inertia
+        + nalgebra::Matrix3::from_diagonal(&Vector3::new(
+            hydro.added_mass[3],
+            hydro.added_mass[4],
+            hydro.added_mass[5],
+        ));
+    // where the first hand holds it, and where the second one is on it at the start
+    let frame = |k: usize| robot.pose(physics, holders[k].0) * holders[k].1;
+    let (a, b) = (frame(0), frame(1));
+    let pose = a * p.grasp.inverse();
+    let grasps = [p.grasp, pose.inverse() * b];
+    let d = moved_inertia.diagonal();
+    let rb = RigidBodyBuilder::dynamic()
+        .pose(convert::to_pose(&pose))
+        .additional_mass_properties(MassProperties::new(
+            rapier3d_f64::math::Vector::ZERO,
+            moved_mass,
+            convert::to_vector(&d),
+        ))
+        .linear_damping(0.0)
+        .angular_damping(0.0)
+        .can_sleep(false)
+        .build();
+    let handle = physics.bodies.insert(rb);
+    physics.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(s.x / 2.0, s.y / 2.0, s.z / 2.0)
+            .density(0.0)
+            .collision_groups(InteractionGroups::new(
+                PAYLOAD_GROUP,
+                ENVIRONMENT_GROUP,
+                InteractionTestMode::And,
+            )),
+        handle,
+        &mut physics.bodies,
+    );
+    let mut joints = [ImpulseJointHandle::invalid(); 2];
+    for k in 0..2 {
+        let (body, _) = holders[k];
+        let link = robot.pose(physics, body);
+        // the joint's frame is the payload's: in the link's frame where the payload is now
+        let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
+            .local_frame1(convert::to_pose(&(link.inverse() * pose)))
+            .local_frame2(convert::to_pose(&Isometry3::identity()))
+            .contacts_enabled(false)
+            .build();
+        joints[k] = physics
+            .impulse_joints
+            .insert(robot.bodies[body].handle, handle, joint, true);
+    }
+    Ok(Payload {
+        handle,
+        size: p.size,
+        mass,
+        moved_mass,
+        moved_inertia,
+        hydro,
+        held_by: p.held_by.clone(),
+        bodies: [holders[0].0, holders[1].0],
+        grasps,
+        joints,
+        start_relative: a.inverse() * b,
+    })
 }
 
 impl Plant {
@@ -187,6 +388,8 @@ impl Plant {
             dt: 1e-3,
             seafloor: false,
             object: None,
+            payload: None,
+            solver_iterations: 1,
         }
     }
 
@@ -286,6 +489,10 @@ impl Plant {
             );
             rb.add_torque(convert::to_vector(&torque), false);
         }
+        if let Some(p) = &self.payload {
+            let (handle, hydro, mass) = (p.handle, p.hydro, p.mass);
+            self.payload_forces(handle, &hydro, mass, water_velocity)?;
+        }
         // thrusters, on the vehicle
         let vehicle = self.robot.pose(&self.physics, 0);
         self.thrusters.step(dt);
@@ -343,6 +550,114 @@ impl Plant {
         self.check()
     }
 
+    /// The water's forces and the weight on the payload (a free rigid body: rapier's own
+    /// velocities are current).
+    fn payload_forces(
+        &mut self,
+        handle: RigidBodyHandle,
+        hydro: &Hydrodynamics,
+        mass: f64,
+        water_velocity: Vector3<f64>,
+    ) -> Result<(), SimError> {
+        let rho = self.water.density;
+        let g = self.water.gravity;
+        let Some(rb) = self.physics.bodies.get_mut(handle) else {
+            return Ok(());
+        };
+        let pose = convert::pose(rb.position());
+        let cob = pose * nalgebra::Point3::from(hydro.centre_of_buoyancy);
+        let com = convert::vector(rb.center_of_mass());
+        let w = convert::vector(rb.angvel());
+        let v = convert::vector(rb.linvel()) + w.cross(&(cob.coords - com));
+        let r = pose.rotation;
+        let vr = r.inverse() * (v - water_velocity);
+        let wr = r.inverse() * w;
+        let tau = hydro.drag(&nalgebra::Vector6::new(vr.x, vr.y, vr.z, wr.x, wr.y, wr.z));
+        let force = r * Vector3::new(tau[0], tau[1], tau[2]);
+        let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
+        if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
+            return Err(SimError::Diverged {
+                time: self.time,
+                what: format!(
+                    "water's force on the payload (its velocity relative to the water is {:.3e} m/s)",
+                    vr.norm()
+                ),
+            });
+        }
+        let buoyancy = Vector3::new(0.0, 0.0, rho * hydro.volume * g);
+        let weight = Vector3::new(0.0, 0.0, -mass * g);
+        rb.reset_forces(false);
+        rb.reset_torques(false);
+        rb.add_force_at_point(
+            convert::to_vector(&(force + buoyancy)),
+            convert::to_vector(&cob.coords),
+            false,
+        );
+        rb.add_force(convert::to_vector(&weight), false);
+        rb.add_torque(convert::to_vector(&torque), false);
+        Ok(())
+    }
+
+    /// The inertia the thrusters move on each axis of the vehicle frame (about its origin):
+    /// the robot's ([`Multibody::vehicle_inertia`]) and the payload's, carried rigidly.
+    pub fn vehicle_inertia(&self) -> nalgebra::Vector6<f64> {
+        let mut m = self.robot.vehicle_inertia(&self.physics);
+        if let (Some(p), Some(pose)) = (&self.payload, self.payload_pose()) {
+            let vehicle = self.robot.pose(&self.physics, 0);
+            let rel = vehicle.inverse() * pose;
+            let r = rel.rotation.to_rotation_matrix();
+            let inertia = r.matrix() * p.moved_inertia * r.matrix().transpose();
+            let c = rel.translation.vector;
+            for i in 0..3 {
+                m[i] += p.moved_mass;
+                m[3 + i] += inertia[(i, i)] + p.moved_mass * (c.norm_squared() - c[i] * c[i]);
+            }
+        }
+        m
+    }
+
+    /// The payload's pose (world), if there is one.
+    pub fn payload_pose(&self) -> Option<Isometry3<f64>> {
+        let p = self.payload.as_ref()?;
+        self.physics
+            .bodies
+            .get(p.handle)
+            .map(|rb| convert::pose(rb.position()))
+    }
+
+    /// The world pose of each frame holding the payload.
+    pub fn holding_frames(&self) -> Option<[Isometry3<f64>; 2]> {
+        let p = self.payload.as_ref()?;
+        let f = |k: usize| {
+            self.robot
+                .frame_pose(&self.physics, &p.held_by[k])
+                .unwrap_or_else(Isometry3::identity)
+        };
+        Some([f(0), f(1)])
+    }
+
+    /// The closure violation: how far the second holding frame's pose in the first's has
+    /// drifted from the start's (m, rad); `None` without a payload.
+    pub fn closure_violation(&self) -> Option<(f64, f64)> {
+        let p = self.payload.as_ref()?;
+        let [a, b] = self.holding_frames()?;
+        Some(drift(&p.start_relative, &(a.inverse() * b)))
+    }
+
+    /// How far each payload joint is from holding: the largest drift of a holding frame from
+    /// its grasp pose on the payload (m, rad); `None` without a payload.
+    pub fn grip_error(&self) -> Option<(f64, f64)> {
+        let p = self.payload.as_ref()?;
+        let pose = self.payload_pose()?;
+        let frames = self.holding_frames()?;
+        let mut worst = (0.0f64, 0.0f64);
+        for k in 0..2 {
+            let (d, a) = drift(&(pose * p.grasps[k]), &frames[k]);
+            worst = (worst.0.max(d), worst.1.max(a));
+        }
+        Some(worst)
+    }
+
     /// `Err(Diverged)` naming the first body whose state is not finite.
     fn check(&self) -> Result<(), SimError> {
         let v = self.robot.generalized_velocity(&self.physics)?;
@@ -371,6 +686,24 @@ impl Plant {
                 return Err(SimError::Diverged {
                     time: self.time,
                     what: format!("pose of body \"{}\"", body.name),
+                });
+            }
+        }
+        if let Some(rb) = self
+            .payload
+            .as_ref()
+            .and_then(|p| self.physics.bodies.get(p.handle))
+        {
+            let p = convert::pose(rb.position());
+            let v = convert::vector(rb.linvel());
+            let w = convert::vector(rb.angvel());
+            if !(p.translation.vector.iter().all(|x| x.is_finite())
+                && p.rotation.coords.iter().all(|x| x.is_finite())
+                && v.iter().chain(w.iter()).all(|x| x.is_finite()))
+            {
+                return Err(SimError::Diverged {
+                    time: self.time,
+                    what: "the payload's pose or velocity".into(),
                 });
             }
         }

@@ -10,7 +10,11 @@ use crate::run::Sample;
 use crate::simulation::Simulation;
 use crate::water::hydrodynamics::Shape;
 
-/// The series topics, in the order [`Logger::sample`] writes them.
+/// The topic of the closure violation, logged when the hands hold a payload: the drift of
+/// the two holding frames' relative pose and the payload joints' error.
+pub const CLOSURE: (&str, &str) = ("/tpik/closure", "tpik.Closure");
+
+/// The series topics, in the order [`Logger::sample`] writes them ([`CLOSURE`] after them).
 pub const SERIES: &[(&str, &str)] = &[
     ("/tpik/activations", "tpik.Activations"),
     ("/tpik/q", "tpik.JointPositions"),
@@ -65,6 +69,7 @@ fn geometry(s: &Shape) -> Geometry {
 /// Writes a simulation's log.
 pub(crate) struct Logger {
     log: Log,
+    payload: bool,
 }
 
 impl Logger {
@@ -87,6 +92,17 @@ impl Logger {
                     .collect(),
             })
             .collect();
+        let payload = plant.payload.as_ref();
+        if let Some(p) = payload {
+            bodies.push(Body {
+                frame: "payload".into(),
+                visuals: vec![Visual {
+                    geometry: Geometry::Box { size: p.size },
+                    origin: nalgebra::Isometry3::identity(),
+                    color: [0.1, 0.1, 0.1, 1.0],
+                }],
+            });
+        }
         bodies.push(Body {
             frame: "object".into(),
             visuals: vec![Visual {
@@ -94,7 +110,12 @@ impl Logger {
                     size: sim.scenario().object_size(),
                 },
                 origin: nalgebra::Isometry3::identity(),
-                color: [0.1, 0.1, 0.1, 1.0],
+                // with a payload the object is its drop-off target: a ghost
+                color: if payload.is_some() {
+                    [0.2, 0.8, 0.3, 0.35]
+                } else {
+                    [0.1, 0.1, 0.1, 1.0]
+                },
             }],
         });
         bodies.push(Body {
@@ -131,7 +152,7 @@ impl Logger {
             joints,
             vec!["x".into(), "y".into(), "z".into()],
         ];
-        let series = SERIES
+        let mut series: Vec<SeriesGroup> = SERIES
             .iter()
             .zip(fields)
             .map(|((topic, schema), fields)| SeriesGroup {
@@ -140,8 +161,21 @@ impl Logger {
                 fields,
             })
             .collect();
+        if payload.is_some() {
+            series.push(SeriesGroup {
+                topic: CLOSURE.0.into(),
+                schema: CLOSURE.1.into(),
+                fields: ["position", "angle", "grip_position", "grip_angle"]
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect(),
+            });
+        }
         let log = Log::create(path, &Scene { bodies, series })?;
-        Ok(Self { log })
+        Ok(Self {
+            log,
+            payload: payload.is_some(),
+        })
     }
 
     /// The bodies' poses now.
@@ -150,6 +184,13 @@ impl Logger {
         let mut poses: Vec<_> = (0..plant.robot.bodies.len())
             .map(|b| plant.robot.pose(&plant.physics, b))
             .collect();
+        if self.payload {
+            poses.push(
+                plant
+                    .payload_pose()
+                    .unwrap_or_else(nalgebra::Isometry3::identity),
+            );
+        }
         poses.push(sim.scenario().object_pose());
         poses.push(nalgebra::Isometry3::identity());
         self.log.frame(sim.time(), &poses)?;
@@ -179,6 +220,19 @@ impl Logger {
         ];
         for (g, values) in groups.iter().enumerate() {
             self.log.series(g, t, values)?;
+        }
+        if self.payload {
+            let finite = |v: f64| if v.is_finite() { v } else { 0.0 };
+            self.log.series(
+                groups.len(),
+                t,
+                &[
+                    finite(s.closure_position_error),
+                    finite(s.closure_angle_error),
+                    finite(s.grip_position_error),
+                    finite(s.grip_angle_error),
+                ],
+            )?;
         }
         Ok(())
     }

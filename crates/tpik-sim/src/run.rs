@@ -42,14 +42,26 @@ pub struct Sample {
     pub thrusts: Vec<f64>,
     /// Every joint's torque (N m).
     pub torques: Vec<f64>,
+    /// With a payload: how far the second holding frame's pose in the first's has drifted
+    /// from the start's, distance (m; NaN without a payload).
+    pub closure_position_error: f64,
+    /// ... and angle (rad).
+    pub closure_angle_error: f64,
+    /// With a payload: the largest drift of a holding frame from its grasp on the payload,
+    /// the payload joints' error, distance (m; NaN without a payload).
+    pub grip_position_error: f64,
+    /// ... and angle (rad).
+    pub grip_angle_error: f64,
 }
 
 /// The figures a run is judged by.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Summary {
-    /// The goal met: reached and held (reach), or RMS within tolerance (hold).
+    /// The goal met: reached and held (reach), RMS within tolerance (hold), the payload
+    /// brought to its pose and held there with the closure violation within its tolerance
+    /// throughout (transport).
     pub success: bool,
-    /// When the goal was reached to stay (reach goals).
+    /// When the goal was reached to stay (reach and transport goals).
     pub grasped_at: Option<f64>,
     /// The smallest distance of any joint to its limits (rad or m).
     pub min_joint_margin: f64,
@@ -61,6 +73,20 @@ pub struct Summary {
     pub rms_error: f64,
     /// The goal frame's last position error (m).
     pub final_error: f64,
+    /// The goal frame's last angle error (rad).
+    pub final_angle_error: f64,
+    /// With a payload: the largest closure violation over the run, distance (m; `None`
+    /// without a payload).
+    pub max_closure_position: Option<f64>,
+    /// ... and angle (rad).
+    pub max_closure_angle: Option<f64>,
+    /// With a payload: the largest error of its joints to the hands, distance (m; `None`
+    /// without a payload).
+    pub max_grip_position: Option<f64>,
+    /// ... and angle (rad).
+    pub max_grip_angle: Option<f64>,
+    /// The largest joint torque of the run, its magnitude (N m) and joint (index in `q`).
+    pub peak_torque: (f64, usize),
     /// Simulated seconds per wall-clock second.
     pub real_time_factor: f64,
 }
@@ -119,6 +145,12 @@ impl Run {
                 max_qdot_step: 0.0,
                 rms_error: f64::NAN,
                 final_error: f64::NAN,
+                final_angle_error: f64::NAN,
+                max_closure_position: None,
+                max_closure_angle: None,
+                max_grip_position: None,
+                max_grip_angle: None,
+                peak_torque: (0.0, 0),
                 real_time_factor: 0.0,
             },
         }
@@ -126,6 +158,17 @@ impl Run {
 
     pub(crate) fn push(&mut self, s: Sample) {
         self.samples.push(s);
+    }
+
+    /// Every joint's largest torque magnitude over the run (N m), in `q`'s order.
+    pub fn peak_torques(&self) -> Vec<f64> {
+        let mut peak = vec![0.0f64; self.joint_names.len()];
+        for s in &self.samples {
+            for (p, t) in peak.iter_mut().zip(&s.torques) {
+                *p = p.max(t.abs());
+            }
+        }
+        peak
     }
 
     /// Computes the summary.
@@ -158,10 +201,39 @@ impl Run {
         } else {
             (settled.iter().map(|e| e * e).sum::<f64>() / settled.len() as f64).sqrt()
         };
+        let largest = |f: fn(&Sample) -> f64| {
+            self.samples
+                .iter()
+                .map(f)
+                .filter(|v| v.is_finite())
+                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+        };
+        let closure = (
+            largest(|s| s.closure_position_error),
+            largest(|s| s.closure_angle_error),
+        );
+        let grip = (
+            largest(|s| s.grip_position_error),
+            largest(|s| s.grip_angle_error),
+        );
+        let peak = self
+            .peak_torques()
+            .iter()
+            .enumerate()
+            .fold(
+                (0.0, 0),
+                |best, (j, &t)| if t > best.0 { (t, j) } else { best },
+            );
         let success = match scenario.goal.kind {
             GoalKind::Reach => self.grasped_at.is_some(),
             GoalKind::Hold => {
                 rms <= scenario.goal.tolerance && self.simulated >= scenario.duration - 1e-6
+            }
+            GoalKind::Transport => {
+                self.grasped_at.is_some()
+                    && closure
+                        .0
+                        .is_some_and(|c| c <= scenario.goal.closure_tolerance)
             }
         };
         self.summary = Summary {
@@ -175,6 +247,12 @@ impl Run {
                 .samples
                 .last()
                 .map_or(f64::NAN, |s| s.ee_position_error),
+            final_angle_error: self.samples.last().map_or(f64::NAN, |s| s.ee_angle_error),
+            max_closure_position: closure.0,
+            max_closure_angle: closure.1,
+            max_grip_position: grip.0,
+            max_grip_angle: grip.1,
+            peak_torque: peak,
             real_time_factor: if self.wall_time > 0.0 {
                 self.simulated / self.wall_time
             } else {

@@ -1,6 +1,7 @@
 //! Scenarios: a name plus data (TOML). `trident` (the paper's first trial: approach the box
-//! from about 3 m and above it, then reach the grasp pose) and `station_keeping` (the
-//! second: hold the hand over the box for 10 minutes in a current) are built in; any other
+//! from about 3 m and above it, then reach the grasp pose), `station_keeping` (the
+//! second: hold the hand over the box for 10 minutes in a current) and `dual_arm_transport`
+//! (section 5: two arms carry a box they both hold to a drop-off pose) are built in; any other
 //! scenario is a file, whose paths are relative to it.
 //!
 //! Any field can be overridden before the scenario is read, by its dotted path
@@ -65,7 +66,14 @@ pub enum GoalKind {
     Reach,
     /// Keep the RMS position error over `[settle, duration]` within tolerance.
     Hold,
+    /// Carry the payload (`[payload]`, `frame = "payload"`) to the goal pose and keep it within
+    /// `tolerance` and `angle_tolerance` for `hold` seconds, the two hands' relative pose
+    /// within `closure_tolerance` of the grasp's over the whole run.
+    Transport,
 }
+
+/// The frame name a transport goal gives: the payload's.
+pub const PAYLOAD_FRAME: &str = "payload";
 
 /// The end-effector's goal: a pose in the object's frame.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -86,6 +94,55 @@ pub struct GoalSpec {
     /// Hold: the initial transient excluded from the RMS (s).
     #[serde(default)]
     pub settle: f64,
+    /// Transport: angle tolerance (rad); reach and hold ignore it.
+    #[serde(default)]
+    pub angle_tolerance: Option<f64>,
+    /// Transport: the largest drift of the two grasp frames' relative pose (m) the run may
+    /// show (the closure violation).
+    #[serde(default = "closure_tolerance")]
+    pub closure_tolerance: f64,
+}
+
+fn closure_tolerance() -> f64 {
+    0.005
+}
+
+/// An object both hands hold from the start (`Transport`): a box, a separate rigid body fixed
+/// to the two grasp frames, in the water like every other body.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// Its edges (m); its frame is its centre, its mass uniform.
+    pub size: [f64; 3],
+    /// Its mass less that of the water it displaces (kg; > 0 sinks): what the arms carry.
+    pub mass_in_water: f64,
+    /// The two frames (URDF links) holding it; the first is the one whose pose in the
+    /// payload's frame is `grasp`.
+    pub held_by: [String; 2],
+    /// The pose of `held_by[0]` in the payload's frame (the payload starts where this puts
+    /// it; the second frame's offset is what the start's kinematics give).
+    pub grasp: PoseSpec,
+    /// Its drag coefficient (the drag follows from its shape).
+    #[serde(default = "one")]
+    pub drag_coefficient: f64,
+}
+
+/// rapier's solver settings.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RapierSpec {
+    /// Solver iterations per physics step (the multibody's joints are exact whatever it is;
+    /// contacts and impulse joints, e.g. a payload's, converge with it).
+    pub solver_iterations: usize,
+}
+
+impl Default for RapierSpec {
+    /// One iteration: enough for the multibody alone.
+    fn default() -> Self {
+        Self {
+            solver_iterations: 1,
+        }
+    }
 }
 
 fn one() -> f64 {
@@ -218,8 +275,11 @@ pub struct Scenario {
     pub stop_when_done: bool,
     /// Initial state.
     pub start: Start,
-    /// The object on the seafloor.
+    /// The object on the seafloor (with a payload: the drop-off target, which is no solid).
     pub object: ObjectSpec,
+    /// The payload both hands hold, if any.
+    #[serde(default)]
+    pub payload: Option<PayloadSpec>,
     /// Success.
     pub goal: GoalSpec,
     /// Water and gravity.
@@ -231,6 +291,9 @@ pub struct Scenario {
     /// Rates.
     #[serde(default)]
     pub rates: Rates,
+    /// rapier's solver.
+    #[serde(default)]
+    pub rapier: RapierSpec,
     /// The kinematic control layer.
     #[serde(default)]
     pub kcl: KclSpec,
@@ -262,6 +325,10 @@ const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../../scenarios/station_keeping.toml"),
     ),
     (
+        "scenarios/dual_arm_transport.toml",
+        include_str!("../../../scenarios/dual_arm_transport.toml"),
+    ),
+    (
         "urdf/trident.urdf",
         include_str!("../../../urdf/trident.urdf"),
     ),
@@ -273,10 +340,22 @@ const BUILTIN: &[(&str, &str)] = &[
         "config/trident.toml",
         include_str!("../../../config/trident.toml"),
     ),
+    (
+        "urdf/trident_dual.urdf",
+        include_str!("../../../urdf/trident_dual.urdf"),
+    ),
+    (
+        "urdf/trident_dual.hydro.toml",
+        include_str!("../../../urdf/trident_dual.hydro.toml"),
+    ),
+    (
+        "config/trident_dual.toml",
+        include_str!("../../../config/trident_dual.toml"),
+    ),
 ];
 
 /// The built-in scenarios' names.
-pub const BUILTIN_SCENARIOS: &[&str] = &["trident", "station_keeping"];
+pub const BUILTIN_SCENARIOS: &[&str] = &["trident", "station_keeping", "dual_arm_transport"];
 
 /// A path relative to the repository's root, `..` and `.` resolved.
 fn normalize(path: &Path) -> String {
@@ -410,6 +489,11 @@ impl Scenario {
                 "must be finite, >= 0, and settle < duration",
             ));
         }
+        let r = &self.rapier;
+        if !(1..=64).contains(&r.solver_iterations) {
+            return Err(bad("rapier.solver_iterations", "must be in 1..=64"));
+        }
+        self.check_payload(file)?;
         if !(positive(self.water.density) && nonneg(self.water.gravity)) {
             return Err(bad("water", "density must be > 0, gravity >= 0"));
         }
@@ -455,6 +539,83 @@ impl Scenario {
             return Err(bad("encoders", "counts_per_turn > 0, velocity_filter >= 0"));
         }
         Ok(())
+    }
+
+    fn check_payload(&self, file: &str) -> Result<(), SimError> {
+        let bad = |field: &str, message: &str| SimError::Scenario {
+            scenario: file.into(),
+            field: field.into(),
+            message: message.into(),
+        };
+        let g = &self.goal;
+        let transport = g.kind == GoalKind::Transport;
+        match &self.payload {
+            None if transport => {
+                return Err(bad(
+                    "payload",
+                    "a transport goal needs a [payload] to carry",
+                ));
+            }
+            None => return Ok(()),
+            Some(p) => {
+                if !p.size.iter().all(|v| v.is_finite() && *v > 0.0) {
+                    return Err(bad("payload.size", "every edge must be finite and > 0"));
+                }
+                let displaced = self.water.density * p.size.iter().product::<f64>();
+                if !(p.mass_in_water.is_finite() && displaced + p.mass_in_water > 0.0) {
+                    return Err(bad(
+                        "payload.mass_in_water",
+                        "must be finite, and its mass (the displaced water's plus this) > 0",
+                    ));
+                }
+                if p.held_by[0] == p.held_by[1] {
+                    return Err(bad("payload.held_by", "two different frames hold it"));
+                }
+                if !(p
+                    .grasp
+                    .xyz
+                    .iter()
+                    .chain(&p.grasp.rpy)
+                    .all(|v| v.is_finite()))
+                {
+                    return Err(bad("payload.grasp", "must be finite"));
+                }
+                if !(p.drag_coefficient.is_finite() && p.drag_coefficient >= 0.0) {
+                    return Err(bad("payload.drag_coefficient", "must be finite and >= 0"));
+                }
+            }
+        }
+        if transport {
+            if g.frame != PAYLOAD_FRAME {
+                return Err(bad(
+                    "goal.frame",
+                    &format!("a transport goal is the payload's: frame = \"{PAYLOAD_FRAME}\""),
+                ));
+            }
+            if !g.angle_tolerance.is_some_and(|a| a.is_finite() && a > 0.0) {
+                return Err(bad(
+                    "goal.angle_tolerance",
+                    "a transport goal needs one, finite and > 0 (rad)",
+                ));
+            }
+            if !(g.closure_tolerance.is_finite() && g.closure_tolerance > 0.0) {
+                return Err(bad("goal.closure_tolerance", "must be finite and > 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the goal is met by a sample's errors (position m, angle rad): reach and
+    /// transport goals (a hold goal is judged on the RMS).
+    pub fn within_goal(&self, position: f64, angle: f64) -> bool {
+        let g = &self.goal;
+        match g.kind {
+            GoalKind::Reach => position <= g.tolerance,
+            GoalKind::Transport => {
+                position <= g.tolerance && angle <= g.angle_tolerance.unwrap_or(f64::INFINITY)
+            }
+            GoalKind::Hold => false,
+        }
     }
 
     /// The text of a file the scenario names, and the name to give it in errors.

@@ -17,9 +17,9 @@ use crate::dcl::{JointController, VehicleController};
 use crate::error::SimError;
 use crate::multibody::JointKind;
 use crate::noise::Noise;
-use crate::plant::{Object, Plant};
+use crate::plant::{Object, PayloadConfig, Plant};
 use crate::run::{Run, Sample};
-use crate::scenario::{GoalKind, Scenario};
+use crate::scenario::{GoalKind, PAYLOAD_FRAME, Scenario};
 use crate::sensors::{Encoders, Navigation, Vision};
 use crate::thrusters::Thrusters;
 use crate::water::{Current, HydroFile, Water};
@@ -46,7 +46,8 @@ pub struct Simulation {
     encoders: Encoders,
     periods: Periods,
     camera: Isometry3<f64>,
-    goal_frame: usize,
+    /// The frame the goal is for (`None`: the payload).
+    goal_frame: Option<usize>,
     manipulability: Option<(usize, ManipulabilityRows, f64)>,
     y: Vec<f64>,
     vehicle_reference: Vector6<f64>,
@@ -79,8 +80,11 @@ impl Simulation {
         let (urdf, urdf_file) = scenario.read(&scenario.model)?;
         let (robot, names) = tpik_core::dynamic::parse(&urdf, &urdf_file)?;
         let (stack_text, stack_file) = scenario.read(&scenario.stack)?;
-        let stack: StackConfig = tpik_core::config::parse(&stack_text, &stack_file)
+        let mut stack: StackConfig = tpik_core::config::parse(&stack_text, &stack_file)
             .map_err(tpik_core::dynamic::AnyError::Config)?;
+        if scenario.start.q.len() + 6 == robot.n() {
+            hold_the_grasp(&scenario, &mut stack, robot.as_ref(), &names)?;
+        }
         let controller = robot.controller(&stack, &names, &stack_file)?;
         let start_action = match &scenario.kcl.action {
             Some(name) => Some(
@@ -132,18 +136,42 @@ impl Simulation {
             c.time_constant,
             Noise::new(scenario.seed, stream::CURRENT),
         );
-        let plant = Plant::builder(&urdf, &urdf_file)
+        // with a payload, the object is the drop-off target: no solid
+        let object = scenario.payload.is_none().then(|| Object {
+            pose: scenario.object_pose(),
+            size: scenario.object_size(),
+        });
+        let mut builder = Plant::builder(&urdf, &urdf_file)
             .hydrodynamics(hydro)
             .water(water)
             .current(current)
             .thrusters(Thrusters::girona500())
             .start(scenario.start.vehicle.isometry(), &scenario.start.q)
             .dt(1.0 / scenario.rates.physics)
-            .seafloor(Some(Object {
-                pose: scenario.object_pose(),
-                size: scenario.object_size(),
-            }))
-            .build()?;
+            .solver_iterations(scenario.rapier.solver_iterations)
+            .seafloor(object);
+        if let Some(p) = &scenario.payload {
+            for (k, name) in p.held_by.iter().enumerate() {
+                if names.frame(name).is_none() {
+                    return Err(SimError::Scenario {
+                        scenario: scenario.name.clone(),
+                        field: format!("payload.held_by[{k}]"),
+                        message: format!(
+                            "no link \"{name}\" in the model (links: {:?})",
+                            names.frames
+                        ),
+                    });
+                }
+            }
+            builder = builder.payload(PayloadConfig {
+                size: nalgebra::Vector3::from(p.size),
+                mass_in_water: p.mass_in_water,
+                held_by: p.held_by.clone(),
+                grasp: p.grasp.isometry(),
+                drag_coefficient: p.drag_coefficient,
+            });
+        }
+        let plant = builder.build()?;
         let frame = |name: &str, field: &str| {
             names.frame(name).ok_or_else(|| SimError::Scenario {
                 scenario: scenario.name.clone(),
@@ -155,7 +183,10 @@ impl Simulation {
             })
         };
         let camera_frame = frame(&scenario.vision.camera, "vision.camera")?;
-        let goal_frame = frame(&scenario.goal.frame, "goal.frame")?;
+        let goal_frame = match scenario.goal.kind {
+            GoalKind::Transport if scenario.goal.frame == PAYLOAD_FRAME => None,
+            _ => Some(frame(&scenario.goal.frame, "goal.frame")?),
+        };
         // the camera is fixed to the vehicle: its pose in the vehicle's frame
         let camera = robot.pose(camera_frame, &scenario.start.q, &Isometry3::identity())?;
         let manipulability = stack
@@ -174,11 +205,13 @@ impl Simulation {
                 }),
                 _ => None,
             });
-        let inertia = plant.robot.vehicle_inertia(&plant.physics);
+        let inertia = plant.vehicle_inertia();
         let vehicle_dcl =
             VehicleController::new(scenario.dcl.vehicle, inertia, plant.robot.bodies[0].hydro)?;
         let joint_dcl = JointController::new(
             scenario.dcl.joints,
+            // the free arms' inertias: the payload's share in them would overstate what
+            // the distal joints move in the closed chain, and their loops then chatter
             plant.robot.joint_inertias(&plant.physics),
             plant.robot.joints.iter().map(|j| j.effort).collect(),
         )?;
@@ -350,8 +383,16 @@ impl Simulation {
         velocity: &Vector6<f64>,
     ) -> Result<Sample, SimError> {
         let n = self.y.len();
-        let ee = self.robot.pose(self.goal_frame, q, vehicle)?;
+        let ee = match self.goal_frame {
+            Some(f) => self.robot.pose(f, q, vehicle)?,
+            None => self
+                .plant
+                .payload_pose()
+                .unwrap_or_else(Isometry3::identity),
+        };
         let goal = self.scenario.goal_pose();
+        let closure = self.plant.closure_violation();
+        let grip = self.plant.grip_error();
         let mu = match self.manipulability {
             Some((f, rows, _)) => self.robot.manipulability(f, q, rows)?.0,
             None => f64::NAN,
@@ -374,6 +415,10 @@ impl Simulation {
             current: self.plant.current.velocity(),
             thrusts: self.plant.thrusters.thrusts().iter().copied().collect(),
             torques: self.plant.joint_torques().to_vec(),
+            closure_position_error: closure.map_or(f64::NAN, |c| c.0),
+            closure_angle_error: closure.map_or(f64::NAN, |c| c.1),
+            grip_position_error: grip.map_or(f64::NAN, |c| c.0),
+            grip_angle_error: grip.map_or(f64::NAN, |c| c.1),
         })
     }
 
@@ -382,10 +427,10 @@ impl Simulation {
         self.steps.is_multiple_of(self.periods.log)
     }
 
-    /// Runs the scenario to its end (or, for a reach goal with `stop_when_done`, until the
-    /// goal has been held), logging to `log` if given, calling `progress` with the simulated
-    /// time now and then. On an error the run so far comes with it (and the log is a valid
-    /// file holding what was logged).
+    /// Runs the scenario to its end (or, for a reach or transport goal with
+    /// `stop_when_done`, until the goal has been held), logging to `log` if given, calling
+    /// `progress` with the simulated time now and then. On an error the run so far comes
+    /// with it (and the log is a valid file holding what was logged).
     pub fn run(
         mut self,
         log: Option<&Path>,
@@ -431,8 +476,14 @@ impl Simulation {
                     if let Some(l) = logger.as_mut() {
                         l.sample(&s, self.manipulability_bound())?;
                     }
-                    if self.scenario.goal.kind == GoalKind::Reach {
-                        if s.ee_position_error <= self.scenario.goal.tolerance {
+                    if matches!(
+                        self.scenario.goal.kind,
+                        GoalKind::Reach | GoalKind::Transport
+                    ) {
+                        if self
+                            .scenario
+                            .within_goal(s.ee_position_error, s.ee_angle_error)
+                        {
                             let since = *within_since.get_or_insert(s.time);
                             if run.grasped_at.is_none() && s.time - since >= self.scenario.goal.hold
                             {
@@ -462,4 +513,41 @@ impl Simulation {
             (Err(e), _) | (Ok(()), Err(e)) => Err((e, Box::new(run))),
         }
     }
+}
+
+/// With a payload, every closure task of the stack between the two holding frames holds the
+/// relative pose the hands have at the start (the grasp as it is, measured by the
+/// controller's own kinematics, as a real system takes it when it closes both hands), not the
+/// one the stack file was written for: the two differ by the inverse kinematics' residual,
+/// which the controller would otherwise drive against the payload's joints.
+fn hold_the_grasp(
+    scenario: &Scenario,
+    stack: &mut StackConfig,
+    robot: &dyn AnyRobot,
+    names: &Names,
+) -> Result<(), SimError> {
+    let Some(p) = &scenario.payload else {
+        return Ok(());
+    };
+    let vehicle = scenario.start.vehicle.isometry();
+    let q = &scenario.start.q;
+    for level in &mut stack.levels {
+        for task in &mut level.tasks {
+            let TaskConfig::Closure { a, b, relative, .. } = task else {
+                continue;
+            };
+            if !(p.held_by.contains(a) && p.held_by.contains(b)) {
+                continue;
+            }
+            let (Some(fa), Some(fb)) = (names.frame(a), names.frame(b)) else {
+                continue;
+            };
+            let rel = robot.pose(fa, q, &vehicle)?.inverse() * robot.pose(fb, q, &vehicle)?;
+            let (r, pitch, y) = rel.rotation.euler_angles();
+            let t = rel.translation.vector;
+            relative.xyz = [t.x, t.y, t.z];
+            relative.rpy = [r, pitch, y];
+        }
+    }
+    Ok(())
 }

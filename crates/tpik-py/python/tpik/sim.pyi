@@ -21,6 +21,13 @@ class _Summary(TypedDict):
     max_qdot_step: float
     rms_error: float
     final_error: float
+    final_angle_error: float
+    max_closure_position: float | None
+    max_closure_angle: float | None
+    max_grip_position: float | None
+    max_grip_angle: float | None
+    peak_torque: float
+    peak_torque_joint: int
     real_time_factor: float
 
 class Run:
