@@ -94,7 +94,8 @@ pub struct Plant {
     /// The payload the hands hold, if any.
     pub payload: Option<Payload>,
     torques: Vec<f64>,
-    time: f64,
+    /// Steps taken: the time is `steps · dt`, exact at every step (no summed rounding).
+    steps: u64,
 }
 
 /// Builds a [`Plant`]: the URDF, then what differs from the defaults.
@@ -249,7 +250,7 @@ impl PlantBuilder {
             object: self.object,
             payload,
             torques,
-            time: 0.0,
+            steps: 0,
         })
     }
 }
@@ -405,7 +406,7 @@ impl Plant {
 
     /// Simulated time (s).
     pub fn time(&self) -> f64 {
-        self.time
+        self.steps as f64 * self.dt()
     }
 
     /// The physics step (s).
@@ -462,7 +463,7 @@ impl Plant {
             let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
             if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
                 return Err(SimError::Diverged {
-                    time: self.time,
+                    time: self.time(),
                     what: format!(
                         "water's force on body \"{}\" (its velocity relative to the water is {:.3e} m/s)",
                         body.name,
@@ -546,7 +547,7 @@ impl Plant {
         }
         self.physics.step();
         self.current.step(dt);
-        self.time += dt;
+        self.steps += 1;
         self.check()
     }
 
@@ -577,7 +578,7 @@ impl Plant {
         let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
         if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
             return Err(SimError::Diverged {
-                time: self.time,
+                time: self.time(),
                 what: format!(
                     "water's force on the payload (its velocity relative to the water is {:.3e} m/s)",
                     vr.norm()
@@ -674,7 +675,7 @@ impl Plant {
                     })
             };
             return Err(SimError::Diverged {
-                time: self.time,
+                time: self.time(),
                 what,
             });
         }
@@ -684,7 +685,7 @@ impl Plant {
                 && p.rotation.coords.iter().all(|x| x.is_finite()))
             {
                 return Err(SimError::Diverged {
-                    time: self.time,
+                    time: self.time(),
                     what: format!("pose of body \"{}\"", body.name),
                 });
             }
@@ -702,7 +703,7 @@ impl Plant {
                 && v.iter().chain(w.iter()).all(|x| x.is_finite()))
             {
                 return Err(SimError::Diverged {
-                    time: self.time,
+                    time: self.time(),
                     what: "the payload's pose or velocity".into(),
                 });
             }
