@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The loopback soak of tpik-rt: the loop at 1 kHz against a closed-loop kinematic TRIDENT
+# client at 1 kHz on 127.0.0.1 for SECONDS (default 600), then its figures (cycle
+# p50/p99/max, overruns, round trip, resident memory, allocations) and one JSON line.
+# Exits 1 if a check fails (an allocation after start-up, overruns beyond the 1 % that the
+# p99 leaves, memory growth, a rejected state, a controller error).
+#
+#   crates/tpik-rt/soak.sh [SECONDS] [more flags of examples/soak.rs]
+#
+# As root the loop's thread runs under SCHED_FIFO 50 with its pages locked, as a
+# deployment would (TPIK_RT_SOAK_PRIORITY=0 runs it as an ordinary thread instead).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+
+seconds="${1:-600}"
+shift || true
+priority="${TPIK_RT_SOAK_PRIORITY:-50}"
+flags=()
+if [ "$(id -u)" = 0 ] && [ "$priority" != 0 ]; then
+    flags+=(--realtime-priority "$priority")
+fi
+
+cargo build --release --quiet -p tpik-rt --example soak
+exec target/release/examples/soak --duration "$seconds" "${flags[@]}" "$@"

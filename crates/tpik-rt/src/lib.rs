@@ -1,0 +1,31 @@
+//! tpik-rt: the task-priority controller as a real-time host process. It loads a robot
+//! (URDF) and a stack of tasks (TOML), then runs the controller at a fixed rate with
+//! absolute deadlines, taking the robot's state from UDP datagrams and answering every
+//! cycle with `y` (or with a zero command flagged unsafe, and why), with no heap
+//! allocation after start-up.
+//!
+//! - [`protocol`]: the two messages, little-endian, fixed sizes, no heap (a client's half:
+//!   [`protocol::State::encode`], [`protocol::Command::decode`]); `PROTOCOL.md` has the
+//!   byte offsets.
+//! - [`runtime`]: the loop ([`runtime::Runtime`]) and its configuration.
+//! - [`client`]: a blocking client for the robot's side.
+//! - [`report`]: timing (p50, p99, max, overruns), counters and memory, as text and JSON.
+//! - [`plant`]: a deterministic kinematic TRIDENT for clients that need a robot.
+//! - [`alloc`], [`histogram`], [`timing`], [`sys`]: the counting allocator, the no-heap
+//!   latency histogram, the fixed-rate schedule, the operating system (signals, RSS,
+//!   SCHED_FIFO).
+
+pub mod alloc;
+pub mod client;
+pub mod histogram;
+pub mod plant;
+pub mod protocol;
+pub mod report;
+pub mod runtime;
+pub mod sys;
+pub mod timing;
+
+pub use client::{Client, ClientError};
+pub use protocol::{Command, Reason, State};
+pub use report::{Counters, Report};
+pub use runtime::{Config, Runtime, StartError};

@@ -1,0 +1,162 @@
+//! `tpik-rt`: the configured stack at a fixed rate behind UDP (see the crate's README
+//! section and PROTOCOL.md). Reports go to stderr as text and to stdout as one JSON object
+//! per line. Exit code 0 when stopped (SIGINT, SIGTERM or `--duration`), 2 on a bad flag
+//! or file, with a message naming it.
+
+use std::error::Error;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::Parser;
+use tpik_rt::report::{self, Kind, Printer};
+use tpik_rt::runtime::{DEFAULT_BIND, DEFAULT_PEER};
+use tpik_rt::{Config, Report, Runtime, alloc, sys};
+
+#[global_allocator]
+static ALLOCATOR: alloc::Counting = alloc::Counting;
+
+/// Runs the task-priority controller at a fixed rate: robot states in, velocity references
+/// out, over UDP (PROTOCOL.md), with a watchdog that answers anything wrong with a zero
+/// command flagged unsafe.
+#[derive(Parser, Debug)]
+#[command(name = "tpik-rt", version, allow_negative_numbers = true)]
+struct Args {
+    /// The robot (URDF).
+    #[arg(long, value_name = "URDF", default_value = "urdf/trident.urdf")]
+    model: PathBuf,
+    /// The stack of tasks (TOML).
+    #[arg(long, value_name = "TOML", default_value = "config/trident.toml")]
+    stack: PathBuf,
+    /// Cycles per second (above 0, at most 10000).
+    #[arg(long, value_name = "HZ", default_value_t = 100.0, value_parser = positive)]
+    rate: f64,
+    /// The address to receive states on (loopback unless told otherwise).
+    #[arg(long, value_name = "ADDR", default_value = DEFAULT_BIND)]
+    bind: SocketAddr,
+    /// The robot's address: the only one states are taken from, where commands go.
+    #[arg(long, value_name = "ADDR", default_value = DEFAULT_PEER)]
+    peer: SocketAddr,
+    /// Zero commands (flagged stale) when no valid state came for this long.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.1, value_parser = positive)]
+    state_timeout: f64,
+    /// Zero commands (flagged object_stale) when the object's pose is older than this.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.0, value_parser = positive)]
+    max_object_age: f64,
+    /// Stop after this long (else at SIGINT or SIGTERM).
+    #[arg(long, value_name = "SECONDS", value_parser = positive)]
+    duration: Option<f64>,
+    /// Report every so often (0: only at the end).
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0, value_parser = non_negative)]
+    report: f64,
+    /// Spin instead of sleeping for the last microseconds before each tick.
+    #[arg(long, value_name = "US", default_value_t = 100)]
+    spin_us: u64,
+    /// Ignore the states' vehicle velocity (no arm-vehicle coordination).
+    #[arg(long)]
+    no_coordination: bool,
+    /// The stack's action to switch to at the first state (its levels fade in).
+    #[arg(long, value_name = "NAME")]
+    action: Option<String>,
+    /// Run under SCHED_FIFO at this priority (1-99) with every page locked in memory
+    /// (needs CAP_SYS_NICE and CAP_IPC_LOCK; an error if refused).
+    #[arg(long, value_name = "PRIORITY", value_parser = clap::value_parser!(i32).range(1..=99))]
+    realtime_priority: Option<i32>,
+}
+
+fn number(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("`{s}` is not finite"))
+    }
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("`{s}` must be above 0"))
+    }
+}
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("`{s}` must not be negative"))
+    }
+}
+
+fn seconds(s: f64) -> Duration {
+    Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX)
+}
+
+fn run(args: Args) -> Result<(), Box<dyn Error>> {
+    let stop = sys::stop_on_signals().map_err(|e| format!("signal handlers: {e}"))?;
+    let config = Config {
+        model: args.model,
+        stack: args.stack,
+        rate: args.rate,
+        bind: args.bind,
+        peer: args.peer,
+        state_timeout: seconds(args.state_timeout),
+        max_object_age: seconds(args.max_object_age),
+        duration: args.duration.map(seconds),
+        report_every: (args.report > 0.0).then(|| seconds(args.report)),
+        spin: Duration::from_micros(args.spin_us),
+        coordination: !args.no_coordination,
+        action: args.action,
+    };
+    let mut runtime = Runtime::new(config)?;
+    let cfg = runtime.config();
+    let bound = runtime.local_addr()?;
+    eprintln!(
+        "tpik-rt: {} ({} velocities) with {}, {} Hz, listening on {bound}, peer {}",
+        cfg.model.display(),
+        runtime.dof(),
+        cfg.stack.display(),
+        cfg.rate,
+        cfg.peer
+    );
+    // the first line also sets stdout's buffer up, before the loop
+    println!(
+        "{{\"tpik_rt\":\"start\",\"rate_hz\":{},\"dof\":{},\"bind\":\"{bound}\",\"peer\":\"{}\"}}",
+        cfg.rate,
+        runtime.dof(),
+        cfg.peer
+    );
+    // reports are printed by a thread of their own: a slow terminal or a full pipe must
+    // never stall the loop
+    let printer = Printer::spawn(report::print_stdio)?;
+    // after the printer's spawn: it must not inherit SCHED_FIFO
+    if let Some(p) = args.realtime_priority {
+        sys::realtime(p).map_err(|e| format!("--realtime-priority: {e}"))?;
+    }
+    let summary = runtime.run(stop, &mut |r: &Report| {
+        if r.kind == Kind::Interval {
+            printer.offer(r);
+        }
+    });
+    printer.finish();
+    report::print_stdio(&summary);
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tpik-rt: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,133 @@
+//! The loop in a thread on loopback with ephemeral ports, and a client that is its peer.
+
+#![allow(dead_code)]
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use tpik_rt::plant::Kinematic;
+use tpik_rt::protocol::{Command, Reason, State};
+use tpik_rt::{Client, Config, Report, Runtime, alloc};
+
+pub fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The shipped TRIDENT model and stack, the loop and its peer on loopback, ephemeral ports.
+pub fn config(rate: f64) -> Config {
+    Config {
+        model: workspace().join("urdf/trident.urdf"),
+        stack: workspace().join("config/trident.toml"),
+        rate,
+        bind: "127.0.0.1:0".parse().unwrap(),
+        peer: "127.0.0.1:9".parse().unwrap(), // replaced by the client's
+        report_every: None,
+        ..Config::default()
+    }
+}
+
+/// What the loop thread gives back.
+pub struct Finished {
+    pub summary: Report,
+    pub reports: Vec<Report>,
+    /// Allocations of the loop thread during `run`, counted outside it.
+    pub thread_allocations: u64,
+}
+
+pub struct Harness {
+    pub client: Client,
+    pub server: SocketAddr,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Finished>>,
+}
+
+impl Harness {
+    /// Binds the client, starts the loop with it as the peer.
+    pub fn start(mut config: Config) -> Self {
+        let mut client = Client::bind(
+            "127.0.0.1:0".parse().unwrap(),
+            "127.0.0.1:9".parse().unwrap(),
+        )
+        .unwrap();
+        config.peer = client.local_addr().unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let (tx, rx) = std::sync::mpsc::channel();
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let mut rt = Runtime::new(config).expect("the loop starts");
+            tx.send(rt.local_addr().unwrap()).unwrap();
+            // room for the periodic reports, reserved before the loop (no heap in it)
+            let mut reports = Vec::with_capacity(1024);
+            let before = alloc::thread();
+            let summary = rt.run(&flag, &mut |r: &Report| {
+                if reports.len() < reports.capacity() {
+                    reports.push(*r);
+                }
+            });
+            let thread_allocations = alloc::thread() - before;
+            Finished {
+                summary,
+                reports,
+                thread_allocations,
+            }
+        });
+        let server = rx.recv_timeout(Duration::from_secs(30)).unwrap();
+        client.set_server(server);
+        Self {
+            client,
+            server,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Stops the loop and gives its summary.
+    pub fn finish(mut self) -> Finished {
+        self.stop.store(true, Ordering::SeqCst);
+        self.thread.take().unwrap().join().unwrap()
+    }
+
+    /// Waits (at most `timeout`) for a command satisfying `f`.
+    pub fn wait_for(&mut self, timeout: Duration, f: impl Fn(&Command) -> bool) -> Command {
+        let until = Instant::now() + timeout;
+        let mut last = None;
+        while Instant::now() < until {
+            if let Some(c) = self.client.recv(Duration::from_millis(50)).unwrap() {
+                if f(&c) {
+                    return c;
+                }
+                last = Some(c);
+            }
+        }
+        panic!("no such command within {timeout:?}; the last was {last:?}");
+    }
+
+    /// Waits for a command with `reason`.
+    pub fn wait_reason(&mut self, reason: Reason) -> Command {
+        self.wait_for(Duration::from_secs(5), |c| c.reason == reason)
+    }
+
+    /// Sends raw bytes from the peer's socket.
+    pub fn send_raw(&self, bytes: &[u8]) {
+        self.client.socket().send_to(bytes, self.server).unwrap();
+    }
+}
+
+impl Drop for Harness {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// A valid TRIDENT state with the object seen just now.
+pub fn state(sequence: u64) -> State {
+    let mut k = Kinematic::trident();
+    k.state(sequence)
+}
