@@ -7,11 +7,13 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use tpik::plots;
+use tpik::sim::remote::Remote;
 use tpik::sim::scenario::GoalKind;
 use tpik::sim::{Run, Scenario, Simulation};
 
@@ -41,8 +43,21 @@ struct Args {
     /// (the value is TOML, else a string); --seed and --duration apply after these.
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_override)]
     set: Vec<(String, toml::Value)>,
+    /// Hardware in the loop: take the velocity reference from the `tpik-rt` loop at this
+    /// address (e.g. 127.0.0.1:47400, its default) instead of the in-process controller; start
+    /// it with the scenario's model and stack (and `--action` if the stack has actions).
+    #[arg(long, value_name = "ADDR")]
+    hil: Option<std::net::SocketAddr>,
+    /// Hardware in the loop: the local address, the loop's `--peer`.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        default_value = "127.0.0.1:47401",
+        requires = "hil"
+    )]
+    hil_bind: std::net::SocketAddr,
     /// Run the kinematic grasp instead (no dynamics) and print its activation table.
-    #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set"])]
+    #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set", "hil"])]
     kinematic: bool,
     /// Kinematic grasp: the robot model.
     #[arg(long, default_value = "urdf/trident.urdf", requires = "kinematic")]
@@ -260,10 +275,17 @@ fn simulate(args: &Args) -> ExitCode {
         Ok(s) => s,
         Err(e) => return error(&e),
     };
-    let sim = match Simulation::new(scenario.clone()) {
+    let mut sim = match Simulation::new(scenario.clone()) {
         Ok(s) => s,
         Err(e) => return error(&e),
     };
+    if let Some(server) = args.hil {
+        match Remote::connect(args.hil_bind, server, Duration::from_secs(1)) {
+            Ok(r) => sim.drive_remotely(r),
+            Err(e) => return error(&e),
+        }
+        println!("tpik: the controller is the tpik-rt loop at {server} (hardware in the loop)");
+    }
     println!(
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description

@@ -194,3 +194,22 @@ fn kinematic_rejects_simulator_options() {
     let run = tpik(&["--kinematic", "--no-plots"]);
     assert_eq!(run.status.code(), Some(2), "{}", text(&run.stderr));
 }
+
+#[test]
+fn hardware_in_the_loop_without_a_loop_exits_2_naming_it() {
+    // port 9 (discard): nothing answers there
+    let run = tpik(&[
+        "--hil",
+        "127.0.0.1:9",
+        "--hil-bind",
+        "127.0.0.1:0",
+        "--no-log",
+        "--no-plots",
+    ]);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("remote controller") && stderr.contains("tpik-rt"),
+        "{stderr}"
+    );
+}

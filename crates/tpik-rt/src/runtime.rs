@@ -458,8 +458,10 @@ impl Runtime {
                     Some(o) => {
                         object_age = (s.timestamp - o.timestamp).max(0.0);
                         let mut ok = true;
+                        // the controller's clock is the sender's: action transitions
+                        // follow the robot's time, whatever the loop's phase
                         if let Some(a) = action.take() {
-                            ok = self.controller.set_action(a, now).is_ok();
+                            ok = self.controller.set_action(a, s.timestamp).is_ok();
                         }
                         let velocity = if cfg.coordination { s.velocity } else { None };
                         let t0 = Instant::now();
@@ -470,7 +472,7 @@ impl Runtime {
                                     s.vehicle.to_isometry(),
                                     o.pose.to_isometry(),
                                     velocity,
-                                    now,
+                                    s.timestamp,
                                     &mut y[..self.dof],
                                 )
                             })

@@ -339,4 +339,17 @@ fn an_action_fades_in_from_the_first_state() {
     // at the switch every level's ramp is 0: only the least-priority level is left
     assert!(norm(&without) > 0.01, "{without:?}");
     assert!(norm(&with) < 1e-3 * norm(&without), "{with:?}");
+    // the transition follows the states' time stamps (2 s in the shipped stack), not the
+    // loop's clock: 3 s later by the sender's clock it is over, however fast they came
+    let mut later = state(2);
+    later.timestamp += 3.0;
+    if let Some(o) = later.object.as_mut() {
+        o.timestamp += 3.0;
+    }
+    let done = h.client.exchange(&later, WAIT).unwrap();
+    assert_eq!(done.reason, Reason::Ok);
+    assert!(
+        (norm(&done) - norm(&without)).abs() < 1e-6 * norm(&without),
+        "{done:?} vs {without:?}"
+    );
 }

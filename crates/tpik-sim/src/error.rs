@@ -64,6 +64,13 @@ pub enum SimError {
     },
     /// The log.
     Log(LogError),
+    /// The kinematic control layer in another process (hardware in the loop) failed.
+    Remote {
+        /// Simulated time (s).
+        time: f64,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 impl fmt::Display for SimError {
@@ -90,6 +97,9 @@ impl fmt::Display for SimError {
                 "the simulation diverged at t = {time:.3} s: the {what} is not finite"
             ),
             Self::Log(e) => write!(f, "log: {e}"),
+            Self::Remote { time, message } => {
+                write!(f, "the remote controller, at t = {time:.3} s: {message}")
+            }
         }
     }
 }

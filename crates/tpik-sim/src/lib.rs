@@ -6,7 +6,8 @@
 //!   added mass);
 //! - [`plant`]: the physical system, one step of every force and of rapier;
 //! - [`thrusters`]: the vehicle's thrusters, their allocation, saturation and lag;
-//! - [`log`]: MCAP logs with Foxglove's schemas.
+//! - [`log`]: MCAP logs with Foxglove's schemas;
+//! - `remote` (feature `hil`): hardware in the loop, the controller in a `tpik-rt` process.
 
 pub use tpik_core as core;
 
@@ -18,6 +19,8 @@ pub mod multibody;
 pub mod noise;
 pub mod plant;
 mod record;
+#[cfg(feature = "hil")]
+pub mod remote;
 pub mod run;
 pub mod scenario;
 pub mod sensors;

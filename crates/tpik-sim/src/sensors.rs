@@ -102,8 +102,10 @@ pub struct Vision {
     config: VisionConfig,
     noise: Noise,
     next: f64,
-    queue: VecDeque<(f64, Isometry3<f64>)>,
-    estimate: Option<Isometry3<f64>>,
+    /// Images taken: (when ready, when taken, the pose seen).
+    queue: VecDeque<(f64, f64, Isometry3<f64>)>,
+    /// The latest estimate and when its image was taken.
+    estimate: Option<(Isometry3<f64>, f64)>,
     updates: usize,
 }
 
@@ -138,16 +140,16 @@ impl Vision {
                 self.config.angle_noise,
             );
             self.queue
-                .push_back((t + self.config.latency, camera_estimate * seen));
+                .push_back((t + self.config.latency, t, camera_estimate * seen));
             self.next += 1.0 / self.config.rate;
         }
         let mut changed = false;
-        while let Some(&(ready, pose)) = self.queue.front() {
+        while let Some(&(ready, taken, pose)) = self.queue.front() {
             if ready > t + 1e-9 {
                 break;
             }
             self.queue.pop_front();
-            self.estimate = Some(pose);
+            self.estimate = Some((pose, taken));
             self.updates += 1;
             changed = true;
         }
@@ -156,7 +158,12 @@ impl Vision {
 
     /// The latest estimate of the object's pose (world), once one has arrived.
     pub fn estimate(&self) -> Option<Isometry3<f64>> {
-        self.estimate
+        self.estimate.map(|(pose, _)| pose)
+    }
+
+    /// When the image of the latest estimate was taken (s), once one has arrived.
+    pub fn estimate_time(&self) -> Option<f64> {
+        self.estimate.map(|(_, taken)| taken)
     }
 
     /// Estimates delivered so far.

@@ -58,6 +58,9 @@ pub struct Simulation {
     unfinished: Option<Sample>,
     /// The action to start with the first vision estimate.
     start_action: Option<usize>,
+    /// Hardware in the loop: the controller in another process.
+    #[cfg(feature = "hil")]
+    remote: Option<crate::remote::Remote>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -259,6 +262,8 @@ impl Simulation {
             vision_changed: false,
             unfinished: None,
             start_action,
+            #[cfg(feature = "hil")]
+            remote: None,
         })
     }
 
@@ -332,15 +337,7 @@ impl Simulation {
                     a.copy_from_slice(v.as_slice());
                     a
                 });
-                let info = self.controller.step(
-                    self.encoders.q(),
-                    self.navigation.pose(),
-                    seen,
-                    measured,
-                    t,
-                    &mut self.y,
-                )?;
-                self.vehicle_reference = Vector6::from_column_slice(&info.vehicle_reference);
+                self.vehicle_reference = self.kcl(t, seen, measured)?;
             }
             sample = Some(self.sample(t, &q_true, &vehicle_true, &velocity_true)?);
             self.vision_changed = false;
@@ -373,6 +370,53 @@ impl Simulation {
         }
         self.steps += 1;
         Ok(sample)
+    }
+
+    /// The kinematic control layer's step: `y` and the vehicle's reference, in-process or
+    /// (hardware in the loop) from the remote loop.
+    fn kcl(
+        &mut self,
+        t: f64,
+        seen: Isometry3<f64>,
+        measured: Option<[f64; 6]>,
+    ) -> Result<Vector6<f64>, SimError> {
+        #[cfg(feature = "hil")]
+        if let Some(remote) = self.remote.as_mut() {
+            let seen_at = self.vision.estimate_time().unwrap_or(t);
+            return remote.step(
+                t,
+                self.encoders.q(),
+                &self.navigation.pose(),
+                measured,
+                &seen,
+                seen_at,
+                &mut self.y,
+            );
+        }
+        let info = self.controller.step(
+            self.encoders.q(),
+            self.navigation.pose(),
+            seen,
+            measured,
+            t,
+            &mut self.y,
+        )?;
+        Ok(Vector6::from_column_slice(&info.vehicle_reference))
+    }
+
+    /// Hardware in the loop: from now on the kinematic control layer is the `tpik-rt` loop
+    /// behind `remote` (started with this scenario's model and stack, and its action if it
+    /// has one: `--action`). The run's activations are then not known here (zero).
+    #[cfg(feature = "hil")]
+    pub fn drive_remotely(&mut self, remote: crate::remote::Remote) {
+        self.start_action = None;
+        self.remote = Some(remote);
+    }
+
+    /// The link to the remote loop, if the run is hardware in the loop.
+    #[cfg(feature = "hil")]
+    pub fn remote(&self) -> Option<&crate::remote::Remote> {
+        self.remote.as_ref()
     }
 
     fn sample(

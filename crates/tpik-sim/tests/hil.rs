@@ -1,0 +1,131 @@
+//! Hardware in the loop: the `trident` scenario driven by the real-time loop of `tpik-rt`
+//! (the binary's own loop, in a thread, at 1 kHz on loopback UDP) instead of the in-process
+//! controller. It still grasps, and it does what the in-process run does: the loop's
+//! controller sees the same states with the same time stamps.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use tpik_rt::{Client, Config, Runtime};
+use tpik_sim::remote::Remote;
+use tpik_sim::{Run, Scenario, Simulation};
+
+fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn run(sim: Simulation) -> Run {
+    sim.run(None, &mut |_| {})
+        .unwrap_or_else(|(e, _)| panic!("{e}"))
+}
+
+#[test]
+fn trident_grasps_with_the_controller_in_tpik_rt() {
+    let scenario = Scenario::load("trident", &[]).unwrap();
+    let local = run(Simulation::new(scenario.clone()).unwrap());
+
+    let client = Client::bind(
+        "127.0.0.1:0".parse().unwrap(),
+        "127.0.0.1:9".parse().unwrap(),
+    )
+    .unwrap();
+    let config = Config {
+        model: workspace().join("urdf/trident.urdf"),
+        stack: workspace().join("config/trident.toml"),
+        rate: 1000.0,
+        bind: "127.0.0.1:0".parse().unwrap(),
+        peer: client.local_addr().unwrap(),
+        report_every: None,
+        action: Some("grasp".into()),
+        ..Config::default()
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let thread = std::thread::spawn(move || {
+        let mut rt = Runtime::new(config).expect("the loop starts");
+        tx.send(rt.local_addr().unwrap()).unwrap();
+        rt.run(&flag, &mut |_| {})
+    });
+    let server = rx.recv_timeout(Duration::from_secs(30)).unwrap();
+    let mut client = client;
+    client.set_server(server);
+
+    let mut sim = Simulation::new(scenario).unwrap();
+    sim.drive_remotely(Remote::from_client(client, Duration::from_secs(1)));
+    let (remote, report) = {
+        let r = sim.run(None, &mut |_| {});
+        stop.store(true, Ordering::Relaxed);
+        let report = thread.join().unwrap();
+        let run = r.unwrap_or_else(|(e, _)| panic!("{e}"));
+        (run, report)
+    };
+    let s = &remote.summary;
+    println!(
+        "hardware in the loop: grasped at {:?} s (in-process {:?} s), final error {:.4} m \
+         (in-process {:.4} m), {:.1} s of wall time; the loop: {} steps",
+        s.grasped_at,
+        local.summary.grasped_at,
+        s.final_error,
+        local.summary.final_error,
+        remote.wall_time,
+        report.counters.steps,
+    );
+    assert!(
+        s.success,
+        "not grasped through tpik-rt: final error {}",
+        s.final_error
+    );
+    assert!(s.min_joint_margin >= 0.0);
+    // the same controller on the same states: the same run, to rounding
+    let (a, b) = (s.grasped_at.unwrap(), local.summary.grasped_at.unwrap());
+    assert!((a - b).abs() <= 0.05, "grasped at {a} s, in-process {b} s");
+    let n = remote.samples.len().min(local.samples.len());
+    let mut worst = 0.0f64;
+    for (r, l) in remote.samples[..n].iter().zip(&local.samples[..n]) {
+        for (x, y) in r.qdot_reference.iter().zip(&l.qdot_reference) {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    println!("largest difference of the joint-rate references: {worst:.2e} rad/s");
+    assert!(
+        worst < 1e-3,
+        "the remote run departs from the local one by {worst}"
+    );
+    // one state per controller step once the object is seen, each accepted and stepped
+    // on, none answered unsafe
+    let seen_from = remote.samples.iter().position(|s| s.vision_update).unwrap();
+    let c = &report.counters;
+    assert_eq!(c.steps as usize, remote.samples.len() - seen_from);
+    assert_eq!(c.accepted, c.steps);
+    assert_eq!(
+        (c.no_object, c.object_stale, c.controller_errors, c.foreign),
+        (0, 0, 0, 0)
+    );
+}
+
+#[test]
+fn no_loop_behind_the_address_is_a_clear_error() {
+    let scenario =
+        Scenario::load("trident", &[("duration".into(), toml::Value::Float(2.0))]).unwrap();
+    let mut sim = Simulation::new(scenario).unwrap();
+    // a port nothing listens on
+    let remote = Remote::connect(
+        "127.0.0.1:0".parse().unwrap(),
+        "127.0.0.1:9".parse().unwrap(),
+        Duration::from_millis(200),
+    )
+    .unwrap();
+    sim.drive_remotely(remote);
+    let Err((e, partial)) = sim.run(None, &mut |_| {}) else {
+        panic!("a run without its controller cannot succeed");
+    };
+    let message = e.to_string();
+    assert!(message.contains("remote controller"), "{message}");
+    assert!(message.contains("tpik-rt"), "{message}");
+    // the samples before the first vision estimate, the first controller step's failed
+    assert!(matches!(e, tpik_sim::SimError::Remote { time, .. } if (time - 0.1).abs() < 1e-9));
+    assert!(partial.samples.iter().all(|s| s.time < 0.1 + 1e-9));
+}
