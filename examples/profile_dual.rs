@@ -3,24 +3,19 @@
 use std::hint::black_box;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
-use tpik::core::config;
 use tpik::core::controller::Input;
-use tpik::core::model::urdf;
 
 fn main() {
     let n: usize = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(100_000);
-    let (model, names) = urdf::load::<f64, 20, 32>("urdf/trident_dual.urdf").unwrap();
-    let mut c = config::load("config/trident_dual.toml")
-        .unwrap()
-        .build::<f64, 20, 32, 12, 16>(model, &names, "config/trident_dual.toml")
-        .unwrap();
-    let q = [
-        -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433, -1.319,
-        -0.015,
-    ];
+    let mut c = tpik::kinematic::dual_controller(
+        std::path::Path::new("urdf/trident_dual.urdf"),
+        std::path::Path::new("config/trident_dual.toml"),
+    )
+    .unwrap();
+    let q = tpik::kinematic::DUAL_GRASP;
     let input = Input {
         q: &q,
         vehicle: Isometry3::translation(0.0, 0.0, 3.0),

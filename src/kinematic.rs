@@ -22,6 +22,31 @@ pub const FRAMES: usize = 32;
 /// The controller type of the TRIDENT stack.
 pub type TridentController = Controller<f64, DOF, FRAMES, 12, 16>;
 
+/// Degrees of freedom of the dual-arm I-AUV (urdf/trident_dual.urdf): 14 arm joints and
+/// the vehicle.
+pub const DUAL_DOF: usize = 20;
+
+/// The controller type of the dual-arm transport stack (config/trident_dual.toml).
+pub type DualController = Controller<f64, DUAL_DOF, FRAMES, 12, 16>;
+
+/// The dual-arm joint positions (left arm, then right) with both hands on the object, at
+/// the grasp config/trident_dual.toml's closure holds (inverse kinematics, 3e-5 residual).
+pub const DUAL_GRASP: [f64; 14] = [
+    -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433, -1.319,
+    -0.015,
+];
+
+/// The dual-arm transport stack on the dual-arm model.
+pub fn dual_controller(model: &Path, stack: &Path) -> Result<DualController, Box<dyn Error>> {
+    let (m, names): (Model<f64, DUAL_DOF, FRAMES>, _) = urdf::load(model)?;
+    let c = config::load(stack)?.build::<f64, DUAL_DOF, FRAMES, 12, 16>(
+        m,
+        &names,
+        &stack.display().to_string(),
+    )?;
+    Ok(c)
+}
+
 /// The scenario of a kinematic run.
 #[derive(Clone, Debug)]
 pub struct Mission {

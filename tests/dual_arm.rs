@@ -17,10 +17,7 @@ const STACK: &str = include_str!("../config/trident_dual.toml");
 const RELATIVE: &str =
     "relative = { xyz = [0.0, 0.27631829820086553, 0.11682550269259515], rpy = [0.8, 0.0, 0.0] }";
 /// Both hands on the object, 1.15 m ahead of and 1.15 m below the vehicle's origin.
-const GRASP: [f64; 14] = [
-    -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433, -1.319,
-    -0.015,
-];
+const GRASP: [f64; 14] = tpik::kinematic::DUAL_GRASP;
 
 fn model() -> (Model<f64, N, F>, usize, usize, urdf::Names) {
     let (m, names) = urdf::load::<f64, N, F>("urdf/trident_dual.urdf").unwrap();

@@ -102,24 +102,19 @@ fn a_long_controller_run_allocates_nothing() {
 #[test]
 fn a_dual_arm_transport_allocates_nothing() {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
-    use tpik::core::config;
     use tpik::core::controller::Input;
-    use tpik::core::model::urdf;
     // the 20-DOF dual-arm stack, the hands on the object, carrying it to a goal 2 m away
-    let (model, names) = urdf::load::<f64, 20, 32>("urdf/trident_dual.urdf").unwrap();
-    let mut c = config::load("config/trident_dual.toml")
-        .unwrap()
-        .build::<f64, 20, 32, 12, 16>(model, &names, "config/trident_dual.toml")
-        .unwrap();
+    let mut c = tpik::kinematic::dual_controller(
+        std::path::Path::new("urdf/trident_dual.urdf"),
+        std::path::Path::new("config/trident_dual.toml"),
+    )
+    .unwrap();
     let goal = Isometry3::from_parts(
         Translation3::new(2.0, 0.5, 1.5),
         UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
     );
     let mut vehicle = Isometry3::translation(0.0, 0.0, 3.0);
-    let mut q = [
-        -0.007, 0.204, 0.1, 1.13, -0.433, -1.319, 0.015, 0.007, 0.204, -0.1, 1.13, 0.433, -1.319,
-        -0.015,
-    ];
+    let mut q = tpik::kinematic::DUAL_GRASP;
     let start = allocations();
     for k in 0..10_000 {
         let out = *c
