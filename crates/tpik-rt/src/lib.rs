@@ -7,7 +7,8 @@
 //! - [`protocol`]: the two messages, little-endian, fixed sizes, no heap (a client's half:
 //!   [`protocol::State::encode`], [`protocol::Command::decode`]); `PROTOCOL.md` has the
 //!   byte offsets.
-//! - [`runtime`]: the loop ([`runtime::Runtime`]) and its configuration.
+//! - [`runtime`]: the loop ([`runtime::Runtime`]) and its configuration; it follows one
+//!   session of the robot at a time, so a robot that restarts is answered again.
 //! - [`client`]: a blocking client for the robot's side.
 //! - [`report`]: timing (p50, p99, max, overruns), counters and memory, as text and JSON.
 //! - [`plant`]: a deterministic kinematic TRIDENT for clients that need a robot.
@@ -22,6 +23,7 @@ pub mod plant;
 pub mod protocol;
 pub mod report;
 pub mod runtime;
+mod spare;
 pub mod sys;
 pub mod timing;
 

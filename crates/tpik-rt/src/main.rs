@@ -38,7 +38,8 @@ struct Args {
     /// The robot's address: the only one states are taken from, where commands go.
     #[arg(long, value_name = "ADDR", default_value = DEFAULT_PEER)]
     peer: SocketAddr,
-    /// Zero commands (flagged stale) when no valid state came for this long.
+    /// Zero commands (flagged stale) when no valid state came for this long; a robot that
+    /// restarted (a new session) is taken on once the old session has been silent so long.
     #[arg(long, value_name = "SECONDS", default_value_t = 0.1, value_parser = positive)]
     state_timeout: f64,
     /// Zero commands (flagged object_stale) when the object's pose is older than this.

@@ -2,10 +2,11 @@
 //! message, little-endian, fixed maximum sizes. `PROTOCOL.md` beside the crate gives the
 //! byte offsets; this module is their only implementation.
 //!
-//! - [`State`]: the robot to the loop: joint positions, vehicle pose and body velocity, the
-//!   object's pose as last perceived with its time stamp.
+//! - [`State`]: the robot to the loop: its session (drawn anew at each start of the sender),
+//!   joint positions, vehicle pose and body velocity, the object's pose as last perceived
+//!   with its time stamp.
 //! - [`Command`]: the loop to the robot: `y` (or zeros flagged unsafe, with a [`Reason`]),
-//!   the sequence number of the state it answers, the step's compute time.
+//!   the session and sequence number of the state it answers, the step's compute time.
 //!
 //! No heap, `core` only (plus nalgebra's types at the edges): a client or a microcontroller
 //! can use it as is. Decoding never panics on any input (property-tested on arbitrary bytes)
@@ -16,8 +17,9 @@ use core::fmt;
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
-/// The protocol version both messages carry; any other is rejected.
-pub const VERSION: u16 = 1;
+/// The protocol version both messages carry; any other is rejected. Version 2 added the
+/// session (a state's bytes 28-31, a command's 104-107).
+pub const VERSION: u16 = 2;
 /// The first four bytes of a state message.
 pub const STATE_MAGIC: [u8; 4] = *b"TPKS";
 /// The first four bytes of a command message.
@@ -31,7 +33,7 @@ pub const STATE_HEADER: usize = 200;
 /// The largest state message (14 joints).
 pub const STATE_MAX: usize = STATE_HEADER + 8 * MAX_JOINTS;
 /// A command's fixed part; `y` follows it.
-pub const COMMAND_HEADER: usize = 104;
+pub const COMMAND_HEADER: usize = 112;
 /// The largest command message (20 entries of `y`).
 pub const COMMAND_MAX: usize = COMMAND_HEADER + 8 * MAX_DOF;
 /// How far a quaternion's norm may be from 1.
@@ -91,11 +93,14 @@ pub enum Reason {
     ControllerError = 9,
     /// The state says the object has not been seen yet.
     NoObject = 10,
+    /// A state of another session than the current one while the current one is live (a
+    /// state of it accepted within the state timeout), or of a session the loop has left.
+    Session = 11,
 }
 
 impl Reason {
     /// Every reason, by code.
-    pub const ALL: [Reason; 11] = [
+    pub const ALL: [Reason; 12] = [
         Reason::Ok,
         Reason::NoState,
         Reason::Stale,
@@ -107,6 +112,7 @@ impl Reason {
         Reason::Sequence,
         Reason::ControllerError,
         Reason::NoObject,
+        Reason::Session,
     ];
 
     /// The reason of a wire code.
@@ -133,6 +139,7 @@ impl Reason {
             Reason::Sequence => "sequence",
             Reason::ControllerError => "controller_error",
             Reason::NoObject => "no_object",
+            Reason::Session => "session",
         }
     }
 }
@@ -206,7 +213,13 @@ pub struct Object {
 /// The robot's measured state, sent to the loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct State {
-    /// Strictly increasing from 1; the loop drops any state not above the last it accepted.
+    /// The sender's session: not 0, drawn anew every time the sender starts (at random, or
+    /// a boot counter), the same for all its states. A new session is how the loop knows
+    /// the sender restarted and numbers its states from 1 again. [`crate::Client`] stamps
+    /// its own on every state it sends.
+    pub session: u32,
+    /// Strictly increasing within a session, from 1; the loop drops any state of the
+    /// session not above the last it accepted.
     pub sequence: u64,
     /// When the state was measured (s, the sender's clock; only differences with the
     /// object's time stamp are used).
@@ -224,13 +237,18 @@ pub struct State {
 /// The loop's answer, sent to the robot every cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Command {
+    /// The session of the state `answers` refers to (the loop's current session; 0 before
+    /// any state was accepted). A client takes a command that would move the robot only
+    /// from its own session.
+    pub session: u32,
     /// The loop's own sequence number, from 1, one per command sent.
     pub sequence: u64,
     /// The sequence number of the state `y` was computed from (the newest accepted; 0
     /// before any).
     pub answers: u64,
-    /// The highest sequence number of the states received from the peer whose header
-    /// parsed, accepted or not (0 before any): a client knows its state was seen.
+    /// The highest sequence number of the current session's states received from the peer
+    /// whose fixed part parsed, accepted or not (0 before any): a client knows its state
+    /// was seen.
     pub received: u64,
     /// The time stamp of the answered state (echoed: the sender's clock; 0 before any).
     pub state_timestamp: f64,
@@ -303,6 +321,8 @@ pub enum DecodeErrorKind {
     Flags(u16),
     /// Reserved bytes that are not zero.
     Reserved,
+    /// A state whose session is 0.
+    NoSession,
     /// A NaN or an infinity, and where (`index` within the field).
     NonFinite {
         /// The field.
@@ -319,13 +339,16 @@ pub enum DecodeErrorKind {
     Inconsistent,
 }
 
-/// Why bytes are not a message, with the sequence number when the header parsed.
+/// Why bytes are not a message, with the session and sequence number when the fixed part
+/// parsed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DecodeError {
     /// What is wrong.
     pub kind: DecodeErrorKind,
     /// The message's sequence number, when its fixed part parsed.
     pub sequence: Option<u64>,
+    /// The message's session, when its fixed part parsed.
+    pub session: Option<u32>,
 }
 
 impl DecodeError {
@@ -343,6 +366,7 @@ impl DecodeError {
         Self {
             kind,
             sequence: None,
+            session: None,
         }
     }
 }
@@ -363,6 +387,7 @@ impl fmt::Display for DecodeError {
             DecodeErrorKind::Count(n) => write!(f, "count {n} out of range"),
             DecodeErrorKind::Flags(b) => write!(f, "undefined flag bits {b:#06x}"),
             DecodeErrorKind::Reserved => f.write_str("reserved bytes not zero"),
+            DecodeErrorKind::NoSession => f.write_str("session 0 (a sender draws one at start)"),
             DecodeErrorKind::NonFinite { field, index } => {
                 write!(f, "non-finite {field:?}[{index}]")
             }
@@ -373,7 +398,11 @@ impl fmt::Display for DecodeError {
             }
         }?;
         if let Some(s) = self.sequence {
-            write!(f, " (sequence {s})")?;
+            write!(f, " (sequence {s}")?;
+            if let Some(x) = self.session {
+                write!(f, " of session {x:#010x}")?;
+            }
+            f.write_str(")")?;
         }
         Ok(())
     }
@@ -509,6 +538,7 @@ const S_SEQUENCE: usize = 8;
 const S_TIMESTAMP: usize = 16;
 const S_JOINTS: usize = 24;
 const S_RESERVED: usize = 26;
+const S_SESSION: usize = 28;
 const S_VEHICLE: usize = 32;
 const S_VELOCITY: usize = 88;
 const S_OBJECT: usize = 136;
@@ -516,7 +546,9 @@ const S_OBJECT_TIMESTAMP: usize = 192;
 const S_Q: usize = STATE_HEADER;
 
 impl State {
-    /// A state with `q`, the vehicle at `vehicle`, no velocity and no object.
+    /// A state with `q`, the vehicle at `vehicle`, no velocity and no object, and session 0
+    /// (not valid on the wire: set [`State::session`], or send it with a
+    /// [`crate::Client`], which stamps its own).
     pub fn new(
         sequence: u64,
         timestamp: f64,
@@ -524,6 +556,7 @@ impl State {
         vehicle: Pose,
     ) -> Result<Self, EncodeError> {
         let mut s = Self {
+            session: 0,
             sequence,
             timestamp,
             joints: 0,
@@ -594,6 +627,7 @@ impl State {
         put(b, S_SEQUENCE, &self.sequence.to_le_bytes());
         put(b, S_TIMESTAMP, &self.timestamp.to_le_bytes());
         put(b, S_JOINTS, &(self.joints as u16).to_le_bytes());
+        put(b, S_SESSION, &self.session.to_le_bytes());
         put_pose(b, S_VEHICLE, &self.vehicle);
         if let Some(v) = &self.velocity {
             put_f64s(b, S_VELOCITY, v);
@@ -626,8 +660,12 @@ impl State {
         if joints > MAX_JOINTS {
             return Err(DecodeError::header(DecodeErrorKind::Count(count)));
         }
-        if b[S_RESERVED..S_VEHICLE].iter().any(|&x| x != 0) {
+        if b[S_RESERVED..S_SESSION].iter().any(|&x| x != 0) {
             return Err(DecodeError::header(DecodeErrorKind::Reserved));
+        }
+        let session = get_u32(b, S_SESSION);
+        if session == 0 {
+            return Err(DecodeError::header(DecodeErrorKind::NoSession));
         }
         let expected = STATE_HEADER + 8 * joints;
         if b.len() < expected {
@@ -646,6 +684,7 @@ impl State {
         let fail = |kind| DecodeError {
             kind,
             sequence: Some(sequence),
+            session: Some(session),
         };
         let non_finite = |field, index| fail(DecodeErrorKind::NonFinite { field, index });
         let timestamp = get_f64(b, S_TIMESTAMP);
@@ -691,6 +730,7 @@ impl State {
             return Err(fail(DecodeErrorKind::NotUnit(Field::Object)));
         }
         Ok(Self {
+            session,
             sequence,
             timestamp,
             joints,
@@ -713,6 +753,8 @@ const C_REASON: usize = 48;
 const C_DOF: usize = 50;
 const C_COMPUTE: usize = 52;
 const C_VEHICLE_REFERENCE: usize = 56;
+const C_SESSION: usize = 104;
+const C_RESERVED: usize = 108;
 const C_Y: usize = COMMAND_HEADER;
 
 impl Command {
@@ -726,6 +768,7 @@ impl Command {
             });
         }
         Ok(Self {
+            session: 0,
             sequence: 0,
             answers: 0,
             received: 0,
@@ -813,6 +856,7 @@ impl Command {
         put(b, C_DOF, &(self.dof as u16).to_le_bytes());
         put(b, C_COMPUTE, &self.compute_ns.to_le_bytes());
         put_f64s(b, C_VEHICLE_REFERENCE, &self.vehicle_reference);
+        put(b, C_SESSION, &self.session.to_le_bytes());
         put_f64s(b, C_Y, self.y());
         Ok(len)
     }
@@ -837,6 +881,9 @@ impl Command {
         if dof > MAX_DOF {
             return Err(DecodeError::header(DecodeErrorKind::Count(count)));
         }
+        if b[C_RESERVED..C_Y].iter().any(|&x| x != 0) {
+            return Err(DecodeError::header(DecodeErrorKind::Reserved));
+        }
         let expected = COMMAND_HEADER + 8 * dof;
         if b.len() < expected {
             return Err(DecodeError::header(DecodeErrorKind::Truncated {
@@ -851,9 +898,11 @@ impl Command {
             }));
         }
         let sequence = get_u64(b, C_SEQUENCE);
+        let session = get_u32(b, C_SESSION);
         let fail = |kind| DecodeError {
             kind,
             sequence: Some(sequence),
+            session: Some(session),
         };
         let code = get_u16(b, C_REASON);
         let reason = Reason::from_code(code).ok_or(fail(DecodeErrorKind::ReasonCode(code)))?;
@@ -887,6 +936,7 @@ impl Command {
             return Err(fail(DecodeErrorKind::Inconsistent));
         }
         Ok(Self {
+            session,
             sequence,
             answers: get_u64(b, C_ANSWERS),
             received: get_u64(b, C_RECEIVED),
@@ -918,6 +968,7 @@ mod tests {
             },
         )
         .unwrap();
+        s.session = 0xC0FF_EE01;
         s.velocity = Some([0.1, 0.2, 0.3, 0.01, 0.02, 0.03]);
         s.object = Some(Object {
             pose: Pose {
@@ -935,11 +986,13 @@ mod tests {
         let b = s.to_bytes();
         assert_eq!(b.len(), 200 + 7 * 8);
         assert_eq!(&b[0..4], b"TPKS");
-        assert_eq!(get_u16(&b, 4), 1);
+        assert_eq!(get_u16(&b, 4), 2);
         assert_eq!(get_u16(&b, 6), 3);
         assert_eq!(get_u64(&b, 8), 7);
         assert_eq!(get_f64(&b, 16), 12.5);
         assert_eq!(get_u16(&b, 24), 7);
+        assert_eq!(get_u16(&b, 26), 0);
+        assert_eq!(get_u32(&b, 28), 0xC0FF_EE01);
         assert_eq!(get_f64(&b, 32), 1.0);
         assert_eq!(get_f64(&b, 72), 0.6);
         assert_eq!(get_f64(&b, 80), 0.8);
@@ -952,6 +1005,7 @@ mod tests {
         assert_eq!(get_f64(&b, 248), 0.7);
 
         let mut c = Command::zero(13, Reason::Ok).unwrap();
+        c.session = 0xC0FF_EE01;
         c.sequence = 3;
         c.answers = 7;
         c.received = 8;
@@ -962,8 +1016,9 @@ mod tests {
         c.vehicle_reference[5] = -0.5;
         c.y_mut()[12] = 0.75;
         let b = c.to_bytes();
-        assert_eq!(b.len(), 104 + 13 * 8);
+        assert_eq!(b.len(), 112 + 13 * 8);
         assert_eq!(&b[0..4], b"TPKC");
+        assert_eq!(get_u16(&b, 4), 2);
         assert_eq!(get_u16(&b, 6), command_flags::FRESH);
         assert_eq!(get_u64(&b, 8), 3);
         assert_eq!(get_u64(&b, 16), 7);
@@ -974,7 +1029,9 @@ mod tests {
         assert_eq!(get_u16(&b, 50), 13);
         assert_eq!(get_u32(&b, 52), 12_345);
         assert_eq!(get_f64(&b, 96), -0.5);
-        assert_eq!(get_f64(&b, 104 + 12 * 8), 0.75);
+        assert_eq!(get_u32(&b, 104), 0xC0FF_EE01);
+        assert_eq!(get_u32(&b, 108), 0);
+        assert_eq!(get_f64(&b, 112 + 12 * 8), 0.75);
     }
 
     #[test]
@@ -991,10 +1048,17 @@ mod tests {
             .enumerate()
             .for_each(|(i, v)| *v = i as f64);
         c.coordinated = true;
+        c.session = u32::MAX;
         assert_eq!(Command::decode(&c.to_bytes()), Ok(c));
         let u = Command::zero(13, Reason::Stale).unwrap();
         assert_eq!(Command::decode(&u.to_bytes()), Ok(u));
         assert_eq!(u.to_bytes()[6], command_flags::UNSAFE as u8);
+    }
+
+    fn edit_ok(good: &[u8], off: usize, v: &[u8]) -> Vec<u8> {
+        let mut b = good.to_vec();
+        b[off..off + v.len()].copy_from_slice(v);
+        b
     }
 
     fn kind(b: &[u8]) -> DecodeErrorKind {
@@ -1025,7 +1089,8 @@ mod tests {
             State::decode(&b[..n]).unwrap_err()
         };
         assert_eq!(edit(0, b"TPKC").kind, DecodeErrorKind::Magic(*b"TPKC"));
-        assert_eq!(edit(4, &2u16.to_le_bytes()).reason(), Reason::WrongVersion);
+        assert_eq!(edit(4, &1u16.to_le_bytes()).reason(), Reason::WrongVersion);
+        assert_eq!(edit(4, &3u16.to_le_bytes()).reason(), Reason::WrongVersion);
         assert_eq!(edit(6, &4u16.to_le_bytes()).kind, DecodeErrorKind::Flags(4));
         assert_eq!(
             edit(24, &15u16.to_le_bytes()).kind,
@@ -1033,7 +1098,18 @@ mod tests {
         );
         assert_eq!(edit(24, &8u16.to_le_bytes()).reason(), Reason::Truncated);
         assert_eq!(edit(24, &6u16.to_le_bytes()).reason(), Reason::Malformed);
-        assert_eq!(edit(30, &[1]).kind, DecodeErrorKind::Reserved);
+        assert_eq!(edit(26, &[1]).kind, DecodeErrorKind::Reserved);
+        assert_eq!(edit(27, &[1]).kind, DecodeErrorKind::Reserved);
+        // the session: any but 0
+        let e = edit(28, &0u32.to_le_bytes());
+        assert_eq!(
+            (e.kind, e.reason()),
+            (DecodeErrorKind::NoSession, Reason::Malformed)
+        );
+        assert_eq!(
+            State::decode(&edit_ok(&good, 28, &1u32.to_le_bytes())).map(|s| s.session),
+            Ok(1)
+        );
         // non-finite anywhere used, with the sequence number
         for (off, field) in [
             (16, Field::Timestamp),
@@ -1051,6 +1127,7 @@ mod tests {
                     matches!(e.kind, DecodeErrorKind::NonFinite { field: f, .. } if f == field)
                 );
                 assert_eq!(e.sequence, Some(7));
+                assert_eq!(e.session, Some(0xC0FF_EE01));
             }
         }
         // not unit
@@ -1083,8 +1160,10 @@ mod tests {
         assert_eq!(edit(6, &1u16.to_le_bytes()), DecodeErrorKind::Inconsistent);
         assert_eq!(edit(48, &2u16.to_le_bytes()), DecodeErrorKind::Inconsistent);
         assert_eq!(edit(50, &21u16.to_le_bytes()), DecodeErrorKind::Count(21));
+        assert_eq!(edit(108, &[1]), DecodeErrorKind::Reserved);
+        assert_eq!(edit(111, &[1]), DecodeErrorKind::Reserved);
         assert!(matches!(
-            edit(104, &f64::NAN.to_le_bytes()),
+            edit(112, &f64::NAN.to_le_bytes()),
             DecodeErrorKind::NonFinite {
                 field: Field::Y,
                 index: 0
@@ -1092,7 +1171,7 @@ mod tests {
         ));
         // unsafe, yet moving
         let mut raw = Command::zero(13, Reason::Stale).unwrap().to_bytes();
-        raw.buf[104..112].copy_from_slice(&1.0f64.to_le_bytes());
+        raw.buf[112..120].copy_from_slice(&1.0f64.to_le_bytes());
         assert_eq!(
             Command::decode(&raw).unwrap_err().kind,
             DecodeErrorKind::Inconsistent
@@ -1119,6 +1198,7 @@ mod tests {
         for r in Reason::ALL {
             assert_eq!(Reason::from_code(r.code()), Some(r));
         }
-        assert_eq!(Reason::from_code(11), None);
+        assert_eq!(Reason::from_code(11), Some(Reason::Session));
+        assert_eq!(Reason::from_code(12), None);
     }
 }

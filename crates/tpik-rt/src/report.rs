@@ -31,6 +31,12 @@ pub struct Counters {
     pub replayed: u64,
     /// Rejected: a sequence number below the last accepted.
     pub out_of_order: u64,
+    /// Rejected: a state of another session while the current one was live, or of a
+    /// session the loop has left.
+    pub session: u64,
+    /// Sessions the peer started (the first one included): states of a new session
+    /// accepted.
+    pub sessions: u64,
     /// Accepted states saying the object has not been seen.
     pub no_object: u64,
     /// Times the object's pose was found too old (at a state, or while holding one).
@@ -64,6 +70,7 @@ impl Counters {
             + self.non_finite
             + self.replayed
             + self.out_of_order
+            + self.session
     }
 
     /// Unsafe commands sent, any reason.
@@ -167,7 +174,8 @@ impl Report {
             w,
             ",\"overruns\":{},\"skipped\":{},\"counters\":{{\"datagrams\":{},\"accepted\":{},\
              \"foreign\":{},\"malformed\":{},\"truncated\":{},\"wrong_version\":{},\
-             \"non_finite\":{},\"replayed\":{},\"out_of_order\":{},\"no_object\":{},\
+             \"non_finite\":{},\"replayed\":{},\"out_of_order\":{},\"session\":{},\
+             \"sessions\":{},\"no_object\":{},\
              \"object_stale\":{},\"stale\":{},\"controller_errors\":{},\"steps\":{},\
              \"commands\":{},\"send_errors\":{},\"recv_errors\":{},\"overruns\":{},\
              \"skipped\":{}}},\"unsafe\":{{",
@@ -182,6 +190,8 @@ impl Report {
             c.non_finite,
             c.replayed,
             c.out_of_order,
+            c.session,
+            c.sessions,
             c.no_object,
             c.object_stale,
             c.stale,
@@ -225,7 +235,7 @@ impl Report {
             w,
             "tpik-rt {label} {:8.1} s {:9} cycles | cycle p50 {:.1} p99 {:.1} max {:.1} µs | \
              wake p99 {:.1} µs | step p50 {:.1} p99 {:.1} µs | overruns {} skipped {} | \
-             states {} accepted {} rejected {} foreign | unsafe {}",
+             states {} accepted {} rejected {} foreign, sessions {} | unsafe {}",
             self.elapsed,
             self.cycles,
             us(self.cycle.p50),
@@ -239,6 +249,7 @@ impl Report {
             c.accepted,
             c.rejected(),
             c.foreign,
+            c.sessions,
             c.unsafe_commands(),
         )?;
         let mut first = true;

@@ -2,7 +2,14 @@
 //! then cycles at a fixed rate, each one reading every pending datagram, keeping the newest
 //! valid state from the peer, stepping the controller on it, and sending one command to the
 //! peer, with the watchdog deciding when that command must be the zero one. No heap after
-//! start-up.
+//! start-up in the loop's thread.
+//!
+//! Sessions: the loop follows one session of the peer at a time (the states' session
+//! field). A state of another session starts a new one if the current session is stale
+//! (no state of it accepted for longer than the state timeout) and is not one the loop has
+//! left; the new session begins with the watchdog re-armed, its own sequence numbers, a
+//! fresh controller (as at start-up: `--action` fades in again at its first state, on its
+//! clock) and the old session retired for good.
 
 use std::fmt;
 use std::io;
@@ -18,6 +25,7 @@ use crate::alloc;
 use crate::histogram::Histogram;
 use crate::protocol::{COMMAND_MAX, Command, MAX_DOF, Reason, STATE_MAX, State};
 use crate::report::{Counters, Kind, Report};
+use crate::spare::Spare;
 use crate::sys::{self, Memory};
 use crate::timing::Ticker;
 
@@ -111,6 +119,8 @@ pub enum StartError {
     },
     /// `/proc/self/statm`.
     Memory(io::Error),
+    /// A thread of the loop's (the spare controller's).
+    Thread(io::Error),
 }
 
 impl fmt::Display for StartError {
@@ -131,6 +141,7 @@ impl fmt::Display for StartError {
             ),
             Self::Socket { addr, error } => write!(f, "--bind {addr}: {error}"),
             Self::Memory(e) => write!(f, "/proc/self/statm: {e}"),
+            Self::Thread(e) => write!(f, "a thread: {e}"),
         }
     }
 }
@@ -140,6 +151,9 @@ impl std::error::Error for StartError {}
 /// The receive buffer: larger than any valid state, so an oversize datagram shows its size
 /// (the kernel cuts what does not fit, and what is left is still too long).
 const RX_BUFFER: usize = 2 * STATE_MAX;
+
+/// How many of the sessions the loop has left it remembers (their states are refused).
+pub const RETIRED_SESSIONS: usize = 16;
 
 struct Windowed {
     total: Histogram,
@@ -191,6 +205,9 @@ pub struct Runtime {
     action: Option<usize>,
     memory: Memory,
     histograms: Box<Histograms>,
+    spare: Spare,
+    /// The controller has stepped or switched actions since it was built.
+    used: bool,
 }
 
 impl Runtime {
@@ -241,9 +258,16 @@ impl Runtime {
                     })?,
             ),
         };
+        let file = config.stack.display().to_string();
         let controller = robot
-            .controller(&stack, &names, &config.stack.display().to_string())
+            .controller(&stack, &names, &file)
             .map_err(StartError::Controller)?;
+        // the next session's controller, and the thread that builds the one after
+        let first = robot
+            .controller(&stack, &names, &file)
+            .map_err(StartError::Controller)?;
+        let spare = Spare::spawn(first, move || robot.controller(&stack, &names, &file).ok())
+            .map_err(StartError::Thread)?;
         let dof = controller.n();
         if dof > MAX_DOF {
             return invalid(format!(
@@ -265,6 +289,8 @@ impl Runtime {
             action,
             memory,
             histograms: Histograms::boxed(),
+            spare,
+            used: false,
         })
     }
 
@@ -301,6 +327,10 @@ impl Runtime {
         let mut c = Counters::default();
         let mut cmd = Command::zero(self.dof, Reason::NoState)
             .unwrap_or_else(|_| unreachable!("dof checked at start-up"));
+        // the peer's current session, its last accepted sequence number, the sessions left
+        let mut session: Option<u32> = None;
+        let mut retired = [0u32; RETIRED_SESSIONS];
+        let mut retiring = 0usize;
         let mut last_sequence = 0u64;
         let mut received = 0u64;
         let mut last_accept: Option<Instant> = None;
@@ -388,6 +418,10 @@ impl Runtime {
             // every pending datagram; the newest valid state from the peer wins
             let mut fresh: Option<State> = None;
             let mut rejected: Option<Reason> = None;
+            // the current session is live: a state of it accepted within the timeout (or
+            // in this cycle); another session cannot take over a live one
+            let mut live = last_accept.is_some_and(|t| woke.duration_since(t) <= timeout);
+            let mut new_session = false;
             loop {
                 match self.socket.recv_from(&mut rx) {
                     Ok((len, from)) => {
@@ -398,25 +432,51 @@ impl Runtime {
                         }
                         match State::decode(&rx[..len.min(RX_BUFFER)]) {
                             Ok(s) => {
-                                received = received.max(s.sequence);
+                                let current = session == Some(s.session);
+                                if current {
+                                    received = received.max(s.sequence);
+                                }
                                 if s.joints() != joints {
                                     c.malformed += 1;
                                     rejected = Some(Reason::Malformed);
-                                } else if s.sequence <= last_sequence {
-                                    if s.sequence == last_sequence {
-                                        c.replayed += 1;
+                                } else if current {
+                                    if s.sequence <= last_sequence {
+                                        if s.sequence == last_sequence {
+                                            c.replayed += 1;
+                                        } else {
+                                            c.out_of_order += 1;
+                                        }
+                                        rejected = Some(Reason::Sequence);
                                     } else {
-                                        c.out_of_order += 1;
+                                        last_sequence = s.sequence;
+                                        c.accepted += 1;
+                                        live = true;
+                                        fresh = Some(s);
                                     }
-                                    rejected = Some(Reason::Sequence);
+                                } else if live || retired.contains(&s.session) {
+                                    c.session += 1;
+                                    rejected = Some(Reason::Session);
                                 } else {
+                                    // a new session: the old one is left for good
+                                    if let Some(old) = session {
+                                        retired[retiring % RETIRED_SESSIONS] = old;
+                                        retiring += 1;
+                                    }
+                                    session = Some(s.session);
                                     last_sequence = s.sequence;
+                                    received = s.sequence;
+                                    c.sessions += 1;
                                     c.accepted += 1;
+                                    live = true;
+                                    new_session = true;
                                     fresh = Some(s);
                                 }
                             }
                             Err(e) => {
-                                if let Some(s) = e.sequence {
+                                if let Some(s) = e.sequence
+                                    && e.session.is_some()
+                                    && e.session == session
+                                {
                                     received = received.max(s);
                                 }
                                 let reason = e.reason();
@@ -439,10 +499,20 @@ impl Runtime {
                 }
             }
 
+            // a new session starts from a controller as it was at start-up (a spare swapped
+            // in; failing that, this one with the action armed again on the new clock)
+            if new_session {
+                if self.used && self.spare.swap(&mut self.controller) {
+                    self.used = false;
+                }
+                action = self.action;
+            }
+
             // the command: from a new state, or zero for a rejected one, or held
             let mut compute_ns = 0;
             if let Some(s) = fresh {
                 last_accept = Some(woke);
+                cmd.session = s.session;
                 cmd.answers = s.sequence;
                 cmd.state_timestamp = s.timestamp;
                 match s.object {
@@ -463,6 +533,7 @@ impl Runtime {
                         if let Some(a) = action.take() {
                             ok = self.controller.set_action(a, s.timestamp).is_ok();
                         }
+                        self.used = true;
                         let velocity = if cfg.coordination { s.velocity } else { None };
                         let t0 = Instant::now();
                         let r = ok

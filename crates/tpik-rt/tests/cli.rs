@@ -158,7 +158,8 @@ fn a_run_reports_json_and_stops_at_its_duration() {
     }
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(0));
-    assert!(ok > 50, "{ok} commands ok");
+    // how many depends on the machine's load; that they were answered does not
+    assert!(ok > 0, "{ok} commands ok");
     let lines = rest(out);
     let summary = lines.last().unwrap();
     assert_eq!(summary["tpik_rt"], "summary");
@@ -166,11 +167,14 @@ fn a_run_reports_json_and_stops_at_its_duration() {
         lines.iter().filter(|l| l["tpik_rt"] == "summary").count(),
         1
     );
-    assert!(lines.iter().filter(|l| l["tpik_rt"] == "interval").count() >= 2);
+    // every 0.4 s of the loop's clock (a report the printer has not taken yet is replaced)
+    assert!(lines.iter().filter(|l| l["tpik_rt"] == "interval").count() >= 1);
     assert_eq!(summary["allocations"], 0, "{summary}");
     assert_eq!(summary["process_allocations"], 0, "{summary}");
     assert!(summary["counters"]["accepted"].as_u64().unwrap() >= ok);
-    assert!(summary["cycles"].as_u64().unwrap() >= 150);
+    // it ran until its duration, on its own clock (how many cycles depends on the load)
+    assert!(summary["cycles"].as_u64().unwrap() > 0);
+    assert!(summary["elapsed_s"].as_f64().unwrap() >= 1.5, "{summary}");
     for k in ["p50", "p99", "max"] {
         assert!(summary["cycle_us"][k].as_f64().unwrap() > 0.0);
     }

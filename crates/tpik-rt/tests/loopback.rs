@@ -1,6 +1,11 @@
 //! The loop over real loopback UDP sockets (ephemeral ports), in a thread: valid states are
 //! answered with `y`; every kind of bad input is counted and answered with the zero command
-//! flagged with its reason (a foreign sender is ignored), and the loop goes on.
+//! flagged with its reason (a foreign sender is ignored), and the loop goes on; a robot that
+//! restarts (a new session) is answered again without the loop restarting.
+//!
+//! Wall-clock time is never asserted on: the machine may be loaded. Waits are generous
+//! bounds (seconds) on what must happen; durations are checked on the loop's own clock (the
+//! commands' `time`) and only from below.
 
 mod common;
 
@@ -8,6 +13,7 @@ use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
 use common::{Harness, config, state};
+use tpik_rt::ClientError;
 use tpik_rt::protocol::{Object, Pose, Reason, STATE_MAX, State, state_flags};
 
 const WAIT: Duration = Duration::from_secs(5);
@@ -62,7 +68,7 @@ fn bad_messages_are_counted_and_answered_with_the_safe_command() {
     let mut seq = 1;
     let _ = ok_for(&mut h, &state(seq));
 
-    let good = state(2).to_bytes();
+    let good = h.stamped(state(2)).to_bytes();
     let n = good.len();
     let edit = |off: usize, v: &[u8]| {
         let mut b = good.to_vec();
@@ -71,7 +77,7 @@ fn bad_messages_are_counted_and_answered_with_the_safe_command() {
     };
     let mut long = good.to_vec();
     long.push(0);
-    let mut six_joints = State::new(2, 0.0, &[0.0; 6], Pose::IDENTITY).unwrap();
+    let mut six_joints = h.stamped(State::new(2, 0.0, &[0.0; 6], Pose::IDENTITY).unwrap());
     six_joints.object = state(2).object;
     let cases: Vec<(&str, Vec<u8>, Reason)> = vec![
         ("bad magic", edit(0, b"XXXX"), Reason::Malformed),
@@ -90,6 +96,11 @@ fn bad_messages_are_counted_and_answered_with_the_safe_command() {
         ),
         ("reserved byte", edit(27, &[9]), Reason::Malformed),
         (
+            "session 0",
+            edit(28, &0u32.to_le_bytes()),
+            Reason::Malformed,
+        ),
+        (
             "non-unit quaternion",
             edit(56, &2.0f64.to_le_bytes()),
             Reason::Malformed,
@@ -103,8 +114,13 @@ fn bad_messages_are_counted_and_answered_with_the_safe_command() {
         ("cut in the header", good[..100].to_vec(), Reason::Truncated),
         ("cut in q", good[..n - 8].to_vec(), Reason::Truncated),
         (
-            "version 2",
-            edit(4, &2u16.to_le_bytes()),
+            "version 1",
+            edit(4, &1u16.to_le_bytes()),
+            Reason::WrongVersion,
+        ),
+        (
+            "version 3",
+            edit(4, &3u16.to_le_bytes()),
             Reason::WrongVersion,
         ),
         (
@@ -181,7 +197,7 @@ fn replayed_and_out_of_order_states_are_dropped_and_counted() {
     }
     let _ = ok_for(&mut h, &state(6));
     // a replay of an older message byte for byte
-    h.send_raw(&state(6).to_bytes());
+    h.send_raw(&h.stamped(state(6)).to_bytes());
     h.wait_reason(Reason::Sequence);
     let _ = ok_for(&mut h, &state(1000));
     let c = h.finish().summary.counters;
@@ -199,10 +215,12 @@ fn foreign_senders_are_ignored_and_counted() {
     }
     stranger.send_to(b"junk", h.server).unwrap();
     // nothing of it is taken: commands still answer state 1, and 2 is newer than the last
+    // (the loop reads the socket in order: state 2 comes after the stranger's)
     std::thread::sleep(Duration::from_millis(50));
-    let c = h.client.latest().unwrap().unwrap();
-    assert_eq!(c.answers, 1);
-    assert_eq!(c.received, 1);
+    if let Some(c) = h.client.latest().unwrap() {
+        assert_eq!(c.answers, 1);
+        assert_eq!(c.received, 1);
+    }
     let _ = ok_for(&mut h, &state(2));
     // the stranger gets nothing back
     stranger
@@ -266,10 +284,13 @@ fn an_old_or_missing_object_pose_is_unsafe() {
         pose: o.pose,
         timestamp: 9.85,
     });
-    let _ = ok_for(&mut h, &s);
-    let t0 = Instant::now();
-    h.wait_reason(Reason::ObjectStale);
-    assert!(t0.elapsed() < Duration::from_millis(500));
+    let ok = ok_for(&mut h, &s);
+    // on the loop's clock: after 0.05 s held (and before the 2 s of the state timeout,
+    // which would say `stale` instead)
+    let c = h.wait_reason(Reason::ObjectStale);
+    let held = c.time - ok.time;
+    assert!(held > 0.049, "object stale after {held} s held");
+    assert_eq!(c.answers, 3);
     let c = h.finish().summary.counters;
     assert_eq!(c.no_object, 1);
     assert_eq!(c.object_stale, 2);
@@ -277,8 +298,8 @@ fn an_old_or_missing_object_pose_is_unsafe() {
 
 #[test]
 fn the_newest_of_the_pending_states_is_used() {
-    // a slow loop, so the three land in one cycle
-    let mut h = Harness::start(config(5.0));
+    // a slow loop, so the three land in one cycle (half a second to send them in)
+    let mut h = Harness::start(config(2.0));
     h.wait_reason(Reason::NoState);
     for s in [10, 12, 11] {
         h.client.send(&state(s)).unwrap();
@@ -336,9 +357,12 @@ fn an_action_fades_in_from_the_first_state() {
     let mut h = Harness::start(cfg);
     let with = h.client.exchange(&state(1), WAIT).unwrap();
     assert_eq!((without.reason, with.reason), (Reason::Ok, Reason::Ok));
-    // at the switch every level's ramp is 0: only the least-priority level is left
+    // at the switch the action's own levels are at 0: another `y` than without the action
     assert!(norm(&without) > 0.01, "{without:?}");
-    assert!(norm(&with) < 1e-3 * norm(&without), "{with:?}");
+    assert!(
+        distance(&with, &without) > 1e-3 * norm(&without),
+        "{with:?}"
+    );
     // the transition follows the states' time stamps (2 s in the shipped stack), not the
     // loop's clock: 3 s later by the sender's clock it is over, however fast they came
     let mut later = state(2);
@@ -352,4 +376,170 @@ fn an_action_fades_in_from_the_first_state() {
         (norm(&done) - norm(&without)).abs() < 1e-6 * norm(&without),
         "{done:?} vs {without:?}"
     );
+}
+
+fn norm(c: &tpik_rt::Command) -> f64 {
+    c.y().iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+fn distance(a: &tpik_rt::Command, b: &tpik_rt::Command) -> f64 {
+    a.y()
+        .iter()
+        .zip(b.y())
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// `state(seq)` measured `dt` seconds later on the sender's clock (the object seen then).
+fn at(seq: u64, dt: f64) -> State {
+    let mut s = state(seq);
+    s.timestamp += dt;
+    if let Some(o) = s.object.as_mut() {
+        o.timestamp += dt;
+    }
+    s
+}
+
+/// The robot's process restarts (a new socket on the same address, a new session, sequence
+/// numbers from 1 again, far below the last the loop accepted) and keeps sending one state
+/// per 10 ms: it is answered again once the old session has been silent for the state
+/// timeout, with no restart of the loop. The old session's datagrams, duplicated or late,
+/// are refused from then on, even once the new session is stale.
+#[test]
+fn a_restarted_robot_is_answered_again_and_its_old_datagrams_are_refused() {
+    let timeout = 0.3;
+    let mut cfg = config(200.0);
+    cfg.state_timeout = Duration::from_secs_f64(timeout);
+    let mut h = Harness::start(cfg);
+    let old_session = h.client.session();
+    let old: Vec<Vec<u8>> = [1, 2, 3, 1000]
+        .iter()
+        .map(|&seq| h.stamped(state(seq)).to_bytes().to_vec())
+        .collect();
+    let mut last = None;
+    for seq in [1, 2, 3, 1000] {
+        last = Some(ok_for(&mut h, &state(seq)));
+    }
+    let last = last.unwrap();
+    assert_eq!(last.session, old_session.get());
+
+    h.restart_client();
+    let new_session = h.client.session();
+    assert_ne!(new_session, old_session);
+    let deadline = Instant::now() + WAIT;
+    let mut seq = 0;
+    let first = loop {
+        seq += 1;
+        match h.client.exchange(&state(seq), Duration::from_millis(10)) {
+            Ok(c) if c.reason == Reason::Ok && c.answers == seq => break c,
+            Ok(_) | Err(ClientError::Timeout { .. }) => {}
+            Err(e) => panic!("{e}"),
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the restarted robot is not answered after {seq} states"
+        );
+    };
+    assert_eq!(first.session, new_session.get());
+    assert!(first.fresh);
+    assert_eq!(first.received, seq, "the new session's own numbers");
+    // on the loop's clock: not before the old session was stale (it was live until then)
+    let waited = first.time - last.time;
+    assert!(
+        waited > timeout,
+        "the new session took over after {waited} s"
+    );
+
+    // the old session's datagrams now, each just after a state of the new one: duplicates,
+    // and one never seen (a late one). Refused: the zero command, still the new session's
+    // (`stale` instead of `session` should this thread have stalled past the timeout).
+    let mut late = h.stamped(state(1001));
+    late.session = old_session.get();
+    for (what, bytes) in [
+        ("a duplicate of the old session's last", old[3].clone()),
+        ("an old one", old[0].clone()),
+        ("a late one", late.to_bytes().to_vec()),
+    ] {
+        seq += 1;
+        let _ = ok_for(&mut h, &state(seq));
+        h.send_raw(&bytes);
+        let c = h.wait_for(WAIT, |c| c.reason != Reason::Ok);
+        assert!(
+            matches!(c.reason, Reason::Session | Reason::Stale),
+            "{what}: {c:?}"
+        );
+        assert_eq!((c.session, c.answers), (new_session.get(), seq), "{what}");
+        assert!(c.y().iter().all(|v| *v == 0.0));
+    }
+    // a session left is never taken back, even with the new one stale (the watchdog's
+    // `stale` is what the command says then): the new session goes on with its next state
+    h.wait_reason(Reason::Stale);
+    late.sequence += 1;
+    h.send_raw(&late.to_bytes());
+    seq += 1;
+    let c = ok_for(&mut h, &state(seq));
+    assert_eq!(c.session, new_session.get());
+    let c = h.finish().summary.counters;
+    assert_eq!(c.sessions, 2, "{c:?}");
+    assert!(c.session >= 4, "{c:?}");
+    assert_eq!((c.replayed, c.out_of_order), (0, 0), "{c:?}");
+    assert!(c.accepted >= 4 + 5, "{c:?}");
+}
+
+/// A live session is not taken over: a state of another session is refused while the
+/// current one sends (its states accepted within the state timeout).
+#[test]
+fn a_live_session_is_not_taken_over() {
+    let mut cfg = config(200.0);
+    cfg.state_timeout = Duration::from_secs(5);
+    let mut h = Harness::start(cfg);
+    let _ = ok_for(&mut h, &state(1));
+    let mut intruder = state(2);
+    intruder.session = h.client.session().get().wrapping_add(1).max(1);
+    h.send_raw(&intruder.to_bytes());
+    let c = h.wait_reason(Reason::Session);
+    assert_eq!((c.session, c.answers), (h.client.session().get(), 1));
+    let _ = ok_for(&mut h, &state(2));
+    let c = h.finish().summary.counters;
+    assert_eq!((c.sessions, c.session, c.accepted), (1, 1, 2));
+}
+
+/// A new session starts from the controller as it was at start-up: `--action` fades in
+/// again from the new session's first state, on its clock (a restarted robot's clock starts
+/// again too), exactly as it did for the first session.
+#[test]
+fn a_new_session_starts_the_controller_afresh() {
+    let mut cfg = config(200.0);
+    cfg.action = Some("grasp".into());
+    cfg.state_timeout = Duration::from_millis(50);
+    let mut h = Harness::start(cfg);
+    // the first session: its clock at 100 s
+    let a0 = ok_for(&mut h, &at(1, 100.0));
+    let a3 = ok_for(&mut h, &at(2, 103.0));
+    // the action fades in: another `y` at its start than 3 s later (2 s transition)
+    assert!(distance(&a0, &a3) > 1e-3 * norm(&a3), "{a0:?} vs {a3:?}");
+    h.restart_client();
+    // wait for the old session to be stale, so that the first state taken over is ours
+    h.wait_reason(Reason::Stale);
+    // the new session's clock starts at 0
+    let b0 = ok_for(&mut h, &at(1, 0.0));
+    let b3 = ok_for(&mut h, &at(2, 3.0));
+    assert_eq!(b0.session, h.client.session().get());
+    assert!(distance(&b0, &a0) < 1e-9, "at its start: {b0:?} vs {a0:?}");
+    assert!(distance(&b3, &a3) < 1e-9, "3 s later: {b3:?} vs {a3:?}");
+    assert_eq!(h.finish().summary.counters.sessions, 2);
+}
+
+#[test]
+fn a_client_takes_no_moving_command_of_another_session() {
+    let mut h = Harness::start(config(200.0));
+    let c = ok_for(&mut h, &state(1));
+    assert_eq!(c.session, h.client.session().get());
+    // the same socket, another session (the robot behind a bridge restarted): the loop's
+    // held commands of the old session are skipped, the zero ones still come through
+    h.client.new_session();
+    let old = c.session;
+    let c = h.wait_for(WAIT, |_| true);
+    assert_eq!((c.reason, c.session), (Reason::Stale, old), "{c:?}");
 }

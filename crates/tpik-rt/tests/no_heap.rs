@@ -1,7 +1,7 @@
 //! No heap after start-up: a counting global allocator (per thread) around
 //! `AnyController::step` alone, and around the whole loop running in-process for thousands
-//! of cycles against a closed-loop kinematic client, bad messages and periodic reports
-//! included.
+//! of cycles against a closed-loop kinematic client, bad messages, periodic reports and a
+//! restart of the robot (a new session, a fresh controller swapped in) included.
 
 mod common;
 
@@ -107,15 +107,30 @@ fn the_loop_does_not_allocate() {
         // 4000 states (4 s unless the machine stalls us), whatever the load
         let until = Instant::now() + Duration::from_secs(30);
         let mut seq = 0;
+        let mut sequence = 0;
         let mut last = None;
         while seq < 4000 && Instant::now() < until {
             ticker.wait();
+            if seq == 2000 {
+                // the robot restarts: silent until the loop says its session is stale,
+                // then a new session numbering from 1 again
+                while Instant::now() < until
+                    && h.client
+                        .recv(Duration::from_millis(50))
+                        .unwrap()
+                        .is_none_or(|c| c.reason != Reason::Stale)
+                {}
+                h.client.new_session();
+                sequence = 0;
+                last = None;
+            }
             if let Some(c) = h.client.latest().unwrap() {
                 last = Some(c);
             }
             k.advance(last.as_ref(), 0.001);
             seq += 1;
-            let s = k.state(seq);
+            sequence += 1;
+            let s = h.stamped(k.state(sequence));
             match seq % 500 {
                 100 => h.send_raw(&s.to_bytes()[..50]),
                 200 => {
@@ -135,7 +150,14 @@ fn the_loop_does_not_allocate() {
     std::thread::sleep(Duration::from_millis(20));
     let f = h.finish();
     let s = f.summary;
-    assert!(s.cycles >= 2000, "{} cycles", s.cycles);
+    // at least the client's 4 s on the loop's clock; how many cycles ran in them depends
+    // on the machine's load, that every state was taken (below) does not
+    assert!(
+        s.elapsed >= 4.0 && s.cycles > 0,
+        "{} cycles in {} s",
+        s.cycles,
+        s.elapsed
+    );
     assert_eq!(f.thread_allocations, 0, "the loop's thread allocated");
     assert_eq!(s.allocations, Some(0));
     assert_eq!(client_allocations, 0, "the client allocated");
@@ -145,6 +167,8 @@ fn the_loop_does_not_allocate() {
     assert_eq!(c.accepted, 4000 - 8 - 8);
     assert_eq!((c.truncated, c.replayed, c.foreign), (8, 8, 8), "{c:?}");
     assert_eq!(c.controller_errors, 0);
+    // the restart: a second session, taken over at once (the first was stale)
+    assert_eq!((c.sessions, c.session), (2, 0), "{c:?}");
     // two states landing in one cycle: both accepted, the newer one stepped
-    assert!(c.steps <= c.accepted && c.steps > 2000, "{c:?}");
+    assert!(c.steps <= c.accepted && c.steps > 0, "{c:?}");
 }

@@ -5,7 +5,7 @@
 use proptest::prelude::*;
 use tpik_rt::protocol::{
     COMMAND_HEADER, COMMAND_MAX, Command, MAX_DOF, MAX_JOINTS, Object, Pose, Reason, STATE_HEADER,
-    STATE_MAX, State, UNIT_TOLERANCE,
+    STATE_MAX, State, UNIT_TOLERANCE, VERSION,
 };
 
 fn finite() -> impl Strategy<Value = f64> {
@@ -28,15 +28,16 @@ fn pose() -> impl Strategy<Value = Pose> {
 
 fn state() -> impl Strategy<Value = State> {
     (
-        any::<u64>(),
+        (1..=u32::MAX, any::<u64>()),
         finite(),
         prop::collection::vec(finite(), 0..=MAX_JOINTS),
         pose(),
         prop::option::of(prop::array::uniform6(finite())),
         prop::option::of((pose(), finite())),
     )
-        .prop_map(|(seq, t, q, vehicle, velocity, object)| {
+        .prop_map(|((session, seq), t, q, vehicle, velocity, object)| {
             let mut s = State::new(seq, t, &q, vehicle).unwrap();
+            s.session = session;
             s.velocity = velocity;
             s.object = object.map(|(pose, timestamp)| Object { pose, timestamp });
             s
@@ -49,27 +50,30 @@ fn command() -> impl Strategy<Value = Command> {
         any::<[u64; 3]>(),
         (finite(), finite()),
         0..Reason::ALL.len(),
-        any::<(bool, bool, u32)>(),
+        any::<(bool, bool, u32, u32)>(),
         prop::array::uniform6(finite()),
     )
-        .prop_map(|(y, [s, a, r], (ts, t), reason, (fresh, co, ns), vr)| {
-            let reason = Reason::ALL[reason];
-            let mut c = Command::zero(y.len(), Reason::Ok).unwrap();
-            c.y_mut().copy_from_slice(&y);
-            c.sequence = s;
-            c.answers = a;
-            c.received = r;
-            c.state_timestamp = ts;
-            c.time = t;
-            c.fresh = fresh;
-            c.coordinated = co;
-            c.compute_ns = ns;
-            c.vehicle_reference = vr;
-            if reason != Reason::Ok {
-                c.make_unsafe(reason);
-            }
-            c
-        })
+        .prop_map(
+            |(y, [s, a, r], (ts, t), reason, (fresh, co, ns, session), vr)| {
+                let reason = Reason::ALL[reason];
+                let mut c = Command::zero(y.len(), Reason::Ok).unwrap();
+                c.session = session;
+                c.y_mut().copy_from_slice(&y);
+                c.sequence = s;
+                c.answers = a;
+                c.received = r;
+                c.state_timestamp = ts;
+                c.time = t;
+                c.fresh = fresh;
+                c.coordinated = co;
+                c.compute_ns = ns;
+                c.vehicle_reference = vr;
+                if reason != Reason::Ok {
+                    c.make_unsafe(reason);
+                }
+                c
+            },
+        )
 }
 
 fn valid_state(s: &State) {
@@ -125,12 +129,13 @@ proptest! {
     ) {
         // the magic and version right, so the decoder goes past its first checks
         let mut b = Vec::from(*b"TPKS");
-        b.extend_from_slice(&1u16.to_le_bytes());
+        b.extend_from_slice(&VERSION.to_le_bytes());
         b.extend_from_slice(&flags.to_le_bytes());
         b.extend_from_slice(&body);
         if b.len() >= 32 {
             b[24..26].copy_from_slice(&joints.to_le_bytes());
-            b[26..32].fill(0);
+            b[26..28].fill(0);
+            b[28] |= 1; // a session, not 0
         }
         if let Ok(s) = State::decode(&b) {
             valid_state(&s);
@@ -139,6 +144,9 @@ proptest! {
         b[..4].copy_from_slice(b"TPKC");
         if b.len() >= 52 {
             b[50..52].copy_from_slice(&dof.to_le_bytes());
+        }
+        if b.len() >= COMMAND_HEADER {
+            b[COMMAND_HEADER - 4..COMMAND_HEADER].fill(0);
         }
         if let Ok(c) = Command::decode(&b) {
             valid_command(&c);

@@ -115,6 +115,25 @@ impl Harness {
     pub fn send_raw(&self, bytes: &[u8]) {
         self.client.socket().send_to(bytes, self.server).unwrap();
     }
+
+    /// `s` in the client's session, as [`Client::send`] would send it (for raw bytes).
+    pub fn stamped(&self, mut s: State) -> State {
+        s.session = self.client.session().get();
+        s
+    }
+
+    /// The robot's process restarts: its socket closed, a new one bound to the same
+    /// address (the loop's peer), in a new session.
+    pub fn restart_client(&mut self) {
+        let addr = self.client.local_addr().unwrap();
+        let placeholder = Client::bind("127.0.0.1:0".parse().unwrap(), self.server).unwrap();
+        drop(std::mem::replace(&mut self.client, placeholder));
+        let old = self.client.session();
+        self.client = Client::bind(addr, self.server).unwrap();
+        while self.client.session() == old {
+            self.client.new_session();
+        }
+    }
 }
 
 impl Drop for Harness {
@@ -126,8 +145,11 @@ impl Drop for Harness {
     }
 }
 
-/// A valid TRIDENT state with the object seen just now.
+/// A valid TRIDENT state with the object seen just now, in session 1 (a client sends it in
+/// its own).
 pub fn state(sequence: u64) -> State {
     let mut k = Kinematic::trident();
-    k.state(sequence)
+    let mut s = k.state(sequence);
+    s.session = 1;
+    s
 }
