@@ -1,15 +1,21 @@
 //! The loopback soak: the loop (a thread, as the binary runs it) against a closed-loop
 //! kinematic TRIDENT client (the main thread) on 127.0.0.1, both at fixed rates, for
-//! `--duration` seconds. Prints the loop's figures (cycle p50/p99/max, overruns), the
-//! client's round trip, resident memory at the start, after the first report and at the
-//! end, and the allocations of each thread, then one JSON line; exits 1 if a check fails:
+//! `--duration` seconds (then the client waits for the answer to its last state and stops
+//! the loop). Prints the loop's figures (cycle p50/p99/max, overruns), the client's round
+//! trip, resident memory at the start, after the first report and at the end, and the
+//! allocations of each thread, then one JSON line; exits 1 if a check fails:
 //!
 //! - no allocation by the loop's thread, the client's, or the process, after start-up;
-//! - overruns at most 1 % of the cycles (the cycle p99 within the period);
 //! - no growth of anonymous resident memory after the first report;
-//! - no rejected state, no controller error.
+//! - no rejected state, no controller error;
+//! - every state answered: the loop accepted every state sent, and its commands saw the
+//!   last one;
+//! - timing: overruns at most 1 % of the cycles (the cycle p99 within the period). The
+//!   machine's load decides this one, not the code: `--no-timing-bounds` reports the timing
+//!   without checking it (CI, on shared machines, runs it so); the others hold on any
+//!   machine, however loaded.
 //!
-//! `crates/tpik-rt/soak.sh SECONDS` runs it in release mode.
+//! `crates/tpik-rt/soak.sh SECONDS [--no-timing-bounds]` runs it in release mode.
 
 use std::error::Error;
 use std::io::Write;
@@ -27,7 +33,7 @@ use tpik_rt::protocol::Reason;
 use tpik_rt::report::{Kind, Printer};
 use tpik_rt::sys::{self, Memory, Rss};
 use tpik_rt::timing::Ticker;
-use tpik_rt::{Client, Config, Report, Runtime};
+use tpik_rt::{Client, Command, Config, Report, Runtime};
 
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
@@ -53,6 +59,10 @@ struct Args {
     /// Run the loop's thread under SCHED_FIFO at this priority (needs privileges).
     #[arg(long)]
     realtime_priority: Option<i32>,
+    /// Report the timing (cycle p99, overruns) without failing on it: for a loaded or
+    /// shared machine, where other processes decide it (CI). The other checks stay.
+    #[arg(long)]
+    no_timing_bounds: bool,
 }
 
 fn kib(r: Rss) -> (u64, u64) {
@@ -70,6 +80,25 @@ fn main() -> ExitCode {
     }
 }
 
+/// A command received: its round trip (if it answers a state), the highest state seen, the
+/// newest command.
+fn take(
+    c: Command,
+    newest: &mut Option<Command>,
+    seen: &mut u64,
+    rtt: &mut Histogram,
+    sent_at: &[Instant],
+) {
+    if c.fresh && c.answers > 0 {
+        let at = sent_at[(c.answers % 4096) as usize];
+        rtt.record(u64::try_from(Instant::now().duration_since(at).as_nanos()).unwrap_or(u64::MAX));
+    }
+    *seen = (*seen).max(c.received);
+    if newest.is_none_or(|n| c.sequence > n.sequence) {
+        *newest = Some(c);
+    }
+}
+
 fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let period = Duration::from_secs_f64(1.0 / args.client_rate);
@@ -80,7 +109,8 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
         rate: args.rate,
         bind: "127.0.0.1:0".parse()?,
         peer: client.local_addr()?,
-        duration: Some(Duration::from_secs_f64(args.duration)),
+        // stopped by the client once its last state is answered
+        duration: None,
         report_every: Some(Duration::from_secs_f64(args.report)),
         spin: Duration::from_micros(args.spin_us),
         ..Config::default()
@@ -166,7 +196,10 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     let client_before = alloc::thread();
     let rss_start = memory.rss();
     let dt = period.as_secs_f64();
-    while !done.load(Ordering::SeqCst) {
+    let until = Instant::now() + Duration::from_secs_f64(args.duration);
+    // the highest state number the loop's commands said they had seen
+    let mut seen = 0u64;
+    while !done.load(Ordering::SeqCst) && Instant::now() < until {
         // commands until this tick
         loop {
             let now = Instant::now();
@@ -175,13 +208,7 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
                 break;
             }
             if let Some(c) = client.recv(tick - now)? {
-                if c.fresh && c.answers > 0 {
-                    let at = sent_at[(c.answers % 4096) as usize];
-                    rtt.record(u64::try_from(Instant::now().duration_since(at).as_nanos())?);
-                }
-                if newest.is_none_or(|n| c.sequence > n.sequence) {
-                    newest = Some(c);
-                }
+                take(c, &mut newest, &mut seen, &mut rtt, &sent_at);
             }
         }
         k.advance(newest.as_ref(), dt);
@@ -191,6 +218,19 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
         client.send(&s)?;
         ticker.advance(Instant::now());
     }
+    // the answer to the last state (however long a loaded machine takes), then stop
+    let last_wait = Instant::now() + Duration::from_secs(10);
+    let mut last_answered = false;
+    while !done.load(Ordering::SeqCst) && Instant::now() < last_wait {
+        if let Some(c) = client.recv(Duration::from_millis(10))? {
+            last_answered |= c.received >= seq && c.answers == seq;
+            take(c, &mut newest, &mut seen, &mut rtt, &sent_at);
+            if last_answered {
+                break;
+            }
+        }
+    }
+    stop.store(true, Ordering::SeqCst);
     let client_allocations = alloc::thread() - client_before;
     let (summary, loop_allocations) = loop_thread.join().map_err(|_| "the loop panicked")??;
     let process_allocations = process_at_end.load(Ordering::SeqCst) - process_before;
@@ -211,20 +251,23 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     let (rw, aw) = kib(warm);
     let (re, ae) = kib(rss_end);
     let overrun_share = c.overruns as f64 / summary.cycles.max(1) as f64;
+    let timing_ok = overrun_share <= 0.01 && us(summary.cycle.p99) <= period_us;
+    let timing = "overruns within the p99 (at most 1 % of the cycles)";
     let checks = [
         ("no allocation in the loop", loop_allocations == 0),
         ("no allocation in the client", client_allocations == 0),
         ("no allocation in the process", process_allocations == 0),
-        (
-            "overruns within the p99 (at most 1 % of the cycles)",
-            overrun_share <= 0.01 && us(summary.cycle.p99) <= period_us,
-        ),
         (
             "no growth of anonymous memory after warm-up (64 KiB allowed)",
             warm.anonymous == 0 || ae <= aw + 64,
         ),
         ("no rejected state", c.rejected() == 0 && c.foreign == 0),
         ("no controller error", c.controller_errors == 0),
+        (
+            "every state answered (all accepted, the last one's command received)",
+            seq > 0 && c.accepted == seq && seen == seq && last_answered,
+        ),
+        (timing, args.no_timing_bounds || timing_ok),
     ];
     let scheduling = args
         .realtime_priority
@@ -288,7 +331,14 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     );
     println!("  end-effector {ee_error:.3} m from the grasp pose of the drifting box at the end");
     for (what, ok) in &checks {
-        println!("  [{}] {what}", if *ok { "ok" } else { "FAILED" });
+        if *what == timing && args.no_timing_bounds {
+            println!(
+                "  [{}] {what}: not checked (--no-timing-bounds)",
+                if timing_ok { "ok" } else { "over" }
+            );
+        } else {
+            println!("  [{}] {what}", if *ok { "ok" } else { "FAILED" });
+        }
     }
     println!(
         "{{\"soak\":{{\"duration_s\":{:.3},\"rate_hz\":{},\"client_rate_hz\":{},\"scheduling\":\"{scheduling}\",\"cycles\":{},\"steps\":{},\
@@ -299,7 +349,7 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
          \"states_sent\":{seq},\"accepted\":{},\"rejected\":{},\"unsafe\":{},\
          \"rss_kib\":{{\"start\":{rs},\"warm\":{rw},\"end\":{re},\"anonymous_start\":{as_},\"anonymous_warm\":{aw},\"anonymous_end\":{ae}}},\
          \"allocations\":{{\"loop\":{loop_allocations},\"client\":{client_allocations},\"process\":{process_allocations}}},\
-         \"ee_error_m\":{ee_error:.4},\"passed\":{}}}}}",
+         \"ee_error_m\":{ee_error:.4},\"timing_checked\":{},\"timing_within_bounds\":{timing_ok},\"passed\":{}}}}}",
         summary.elapsed,
         args.rate,
         args.client_rate,
@@ -323,6 +373,7 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
         c.accepted,
         c.rejected(),
         c.unsafe_commands(),
+        !args.no_timing_bounds,
         checks.iter().all(|c| c.1),
     );
     Ok(checks.iter().all(|c| c.1))
