@@ -3,13 +3,24 @@
 //!
 //! Links joined by fixed joints are merged into one rigid body (their inertias summed, their
 //! shapes and frames kept), so the multibody has one body per moving part. Each body's
-//! rapier mass is its true mass plus its added mass (at the centre of buoyancy, the
-//! translational part isotropic); gravity and buoyancy are applied as forces from the true
-//! mass and the displaced volume, so the world's gravity is zero. rapier's default joint
-//! damping is removed: every force on the bodies is the water's, the thrusters' or the
-//! joints' own.
+//! rapier mass is its true mass plus the isotropic part of its added mass (at the centre of
+//! buoyancy); the rest of the added mass, per axis, is a force solved every step with the
+//! applied forces ([`Multibody::apply_added_mass_remainder`], see
+//! [`crate::water::hydrodynamics`] for what it costs). Gravity and buoyancy are applied as
+//! forces from the true mass and the displaced volume, so the world's gravity is zero.
+//! rapier's default joint damping (0.1 N m s/rad on every revolute coordinate) is removed:
+//! every force on the bodies is the water's, the thrusters' or the joints' own.
+//!
+//! The vehicle's rapier body has its origin at its centre of mass (the vehicle frame is kept
+//! in [`Body`] and every pose this module returns): rapier's free root takes its linear
+//! coordinates as the velocity of both the root body's origin (when it integrates the pose)
+//! and its centre of mass (in the mass matrix), so a root whose centre of mass is off its
+//! origin would turn about the wrong point (measured against Pinocchio:
+//! `tests/python/test_pinocchio.py`).
 
-use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3, Vector6,
+};
 use rapier3d_f64::prelude::*;
 
 use tpik_core::model::urdf::UrdfError;
@@ -54,6 +65,9 @@ pub struct Body {
     pub moved_com: Vector3<f64>,
     /// Its inertia about `moved_com` (body axes).
     pub moved_inertia: Matrix3<f64>,
+    /// The translational added mass rapier's scalar mass leaves out, per body axis, at the
+    /// centre of buoyancy (kg; the hydrodynamic added mass less its mean, so it sums to 0).
+    pub added_mass_remainder: Vector3<f64>,
 }
 
 /// The kind of a moving joint.
@@ -94,6 +108,8 @@ pub struct Multibody {
     /// Its moving joints, in `q`'s order.
     pub joints: Vec<Joint>,
     multibody: MultibodyIndex,
+    /// The vehicle body's rapier origin in its frame (its centre of mass `moved_com`).
+    root_offset: Vector3<f64>,
 }
 
 struct Inertial {
@@ -276,6 +292,7 @@ impl Multibody {
             moved_mass: 0.0,
             moved_com: Vector3::zeros(),
             moved_inertia: Matrix3::zeros(),
+            added_mass_remainder: Vector3::zeros(),
         };
         bodies.push(new_body(&robot.links[root].name));
         inertials.push(Inertial::zero());
@@ -472,9 +489,16 @@ impl Multibody {
             body.moved_mass = total.mass;
             body.moved_com = total.com;
             body.moved_inertia = total.inertia;
+            body.added_mass_remainder = h.added_mass_remainder();
+            // the vehicle's rapier frame sits at its centre of mass (module doc)
+            let offset = if b == 0 {
+                Isometry3::translation(total.com.x, total.com.y, total.com.z)
+            } else {
+                Isometry3::identity()
+            };
             let t = total.inertia;
             let props = MassProperties::with_inertia_matrix(
-                convert::to_vector(&total.com),
+                convert::to_vector(&(total.com - offset.translation.vector)),
                 total.mass,
                 rapier3d_f64::math::Matrix::from_cols_array(&[
                     t[(0, 0)],
@@ -489,20 +513,26 @@ impl Multibody {
                 ]),
             );
             let rb = RigidBodyBuilder::dynamic()
-                .pose(convert::to_pose(vehicle))
+                .pose(convert::to_pose(&(vehicle * offset)))
                 .additional_mass_properties(props)
                 .can_sleep(false)
                 .build();
             body.handle = world.bodies.insert(rb);
             for (s, pose) in &body.shapes {
                 world.colliders.insert_with_parent(
-                    collider(s, pose),
+                    collider(s, &(offset.inverse() * pose)),
                     body.handle,
                     &mut world.bodies,
                 );
             }
+            // now, not at the first step: before it the first step's forces would act about
+            // a stale centre of mass (rapier's is the body origin and its mass 0 until then)
+            if let Some(rb) = world.bodies.get_mut(body.handle) {
+                rb.recompute_mass_properties_from_colliders(&world.colliders);
+            }
         }
 
+        let root_offset = bodies[0].moved_com;
         // the moving joints
         let mut joints = Vec::new();
         let mut handle = None;
@@ -535,6 +565,12 @@ impl Multibody {
                 (j.limit.lower, j.limit.upper)
             } else {
                 (f64::NEG_INFINITY, f64::INFINITY)
+            };
+            // in the parent's rapier frame (the vehicle's is at its centre of mass)
+            let frame1 = if *parent == 0 {
+                Translation3::from(-root_offset) * frame1
+            } else {
+                *frame1
             };
             let mut builder = GenericJointBuilder::new(mask)
                 .local_frame1(convert::to_pose(&(frame1 * f)))
@@ -590,6 +626,7 @@ impl Multibody {
             bodies,
             joints,
             multibody: index,
+            root_offset,
         };
         for b in 0..this.bodies.len() {
             let link = world
@@ -675,7 +712,10 @@ impl Multibody {
             });
         }
         if let Some(rb) = world.bodies.get_mut(self.bodies[0].handle) {
-            rb.set_position(convert::to_pose(vehicle), true);
+            rb.set_position(
+                convert::to_pose(&(vehicle * Translation3::from(self.root_offset))),
+                true,
+            );
         }
         let now = self.q(world)?;
         let mb = self.rapier_mut(world)?;
@@ -724,10 +764,15 @@ impl Multibody {
 
     /// Body `b`'s pose in the world.
     pub fn pose(&self, world: &PhysicsWorld, b: usize) -> Isometry3<f64> {
-        world
+        let rapier = world
             .bodies
             .get(self.bodies[b].handle)
-            .map_or(Isometry3::identity(), |rb| convert::pose(rb.position()))
+            .map_or(Isometry3::identity(), |rb| convert::pose(rb.position()));
+        if b == 0 {
+            rapier * Translation3::from(-self.root_offset)
+        } else {
+            rapier
+        }
     }
 
     /// Body `b`'s velocity (world): that of the point `point` (world) and its angular velocity.
@@ -789,28 +834,37 @@ impl Multibody {
     }
 
     /// The inertia each joint moves about its axis (or the mass along it), added mass
-    /// included, in the current configuration.
+    /// included (per axis), in the current configuration.
     pub fn joint_inertias(&self, world: &PhysicsWorld) -> Vec<f64> {
         (0..self.joints.len())
             .map(|j| {
                 let joint = &self.joints[j];
                 let frame = self.pose(world, joint.child);
                 let axis = frame.rotation * joint.axis;
-                let origin = frame.translation.vector;
+                let origin = nalgebra::Point3::from(frame.translation.vector);
                 (0..self.bodies.len())
                     .filter(|&b| self.moved_by(j, b))
                     .map(|b| {
                         let body = &self.bodies[b];
-                        if joint.kind == JointKind::Prismatic {
-                            return body.moved_mass;
-                        }
                         let pose = self.pose(world, b);
                         let r = pose.rotation.to_rotation_matrix();
+                        let remainder = r.matrix()
+                            * Matrix3::from_diagonal(&body.added_mass_remainder)
+                            * r.matrix().transpose();
+                        if joint.kind == JointKind::Prismatic {
+                            return body.moved_mass + axis.dot(&(remainder * axis));
+                        }
                         let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
-                        let d = pose * nalgebra::Point3::from(body.moved_com)
-                            - nalgebra::Point3::from(origin);
+                        let d = pose * nalgebra::Point3::from(body.moved_com) - origin;
                         let perp = d - axis * axis.dot(&d);
-                        axis.dot(&(inertia * axis)) + body.moved_mass * perp.norm_squared()
+                        // the remainder moves with the centre of buoyancy
+                        let u = axis.cross(
+                            &(pose * nalgebra::Point3::from(body.hydro.centre_of_buoyancy)
+                                - origin),
+                        );
+                        axis.dot(&(inertia * axis))
+                            + body.moved_mass * perp.norm_squared()
+                            + u.dot(&(remainder * u))
                     })
                     .sum()
             })
@@ -818,7 +872,7 @@ impl Multibody {
     }
 
     /// The inertia the thrusters move on each axis of the vehicle frame (about its origin):
-    /// every body's mass and added mass, the arm as carried rigidly.
+    /// every body's mass and added mass (per axis), the arm as carried rigidly.
     pub fn vehicle_inertia(&self, world: &PhysicsWorld) -> Vector6<f64> {
         let vehicle = self.pose(world, 0);
         let mut m = Vector6::zeros();
@@ -826,11 +880,16 @@ impl Multibody {
             let rel = vehicle.inverse() * self.pose(world, b);
             let r = rel.rotation.to_rotation_matrix();
             let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
+            let remainder = r.matrix()
+                * Matrix3::from_diagonal(&body.added_mass_remainder)
+                * r.matrix().transpose();
             let c = rel * nalgebra::Point3::from(body.moved_com);
+            let cob = rel * nalgebra::Point3::from(body.hydro.centre_of_buoyancy);
             for i in 0..3 {
-                m[i] += body.moved_mass;
+                m[i] += body.moved_mass + remainder[(i, i)];
                 let perp2 = c.coords.norm_squared() - c.coords[i] * c.coords[i];
-                m[3 + i] += inertia[(i, i)] + body.moved_mass * perp2;
+                let u = Vector3::ith(i, 1.0).cross(&cob.coords);
+                m[3 + i] += inertia[(i, i)] + body.moved_mass * perp2 + u.dot(&(remainder * u));
             }
         }
         m
@@ -842,7 +901,8 @@ impl Multibody {
         Ok(())
     }
 
-    /// The multibody's generalized velocity (root: 6 world linear and angular, then joints).
+    /// The multibody's generalized velocity: the vehicle's centre-of-mass velocity and its
+    /// angular velocity (world), then the joints' at their `dof`.
     pub fn generalized_velocity(&self, world: &PhysicsWorld) -> Result<Vec<f64>, SimError> {
         Ok(self
             .rapier(world)?
@@ -850,5 +910,163 @@ impl Multibody {
             .iter()
             .copied()
             .collect())
+    }
+
+    /// Sets the vehicle's velocity (its frame, `[v; ω]` of its origin, as
+    /// [`Multibody::vehicle_velocity`] gives it) and the joints' (`q`'s order).
+    pub fn set_velocity(
+        &self,
+        world: &mut PhysicsWorld,
+        vehicle: &Vector6<f64>,
+        qdot: &[f64],
+    ) -> Result<(), SimError> {
+        if qdot.len() != self.joints.len() || !vehicle.iter().chain(qdot).all(|v| v.is_finite()) {
+            return Err(SimError::Invalid {
+                what: "velocity".into(),
+                message: format!(
+                    "{} joint velocities given for {} joints, every one finite",
+                    qdot.len(),
+                    self.joints.len()
+                ),
+            });
+        }
+        let pose = self.pose(world, 0);
+        let w = pose.rotation * Vector3::new(vehicle[3], vehicle[4], vehicle[5]);
+        let v = pose.rotation * Vector3::new(vehicle[0], vehicle[1], vehicle[2])
+            + w.cross(&(pose.rotation * self.root_offset));
+        let dofs: Vec<usize> = self.joints.iter().map(|j| j.dof).collect();
+        let mb = self.rapier_mut(world)?;
+        let mut u = mb.generalized_velocity_mut();
+        for i in 0..3 {
+            u[i] = v[i];
+            u[3 + i] = w[i];
+        }
+        for (d, qd) in dofs.iter().zip(qdot) {
+            u[*d] = *qd;
+        }
+        Ok(())
+    }
+
+    /// The time derivative of [`Multibody::vehicle_velocity`] (the body-frame components of
+    /// its origin's velocity and its angular velocity) and the joints' accelerations (`q`'s
+    /// order), for the generalized acceleration `acceleration` at the state where the
+    /// vehicle is at `vehicle` and the generalized velocity is `velocity` (both in the layout
+    /// of [`Multibody::generalized_velocity`]).
+    pub fn accelerations(
+        &self,
+        vehicle: &Isometry3<f64>,
+        velocity: &[f64],
+        acceleration: &[f64],
+    ) -> Result<(Vector6<f64>, Vec<f64>), SimError> {
+        let n = 6 + self.joints.len();
+        if acceleration.len() != n || velocity.len() != n {
+            return Err(SimError::Invalid {
+                what: "generalized velocity and acceleration".into(),
+                message: format!(
+                    "{} and {} entries, the multibody has {n}",
+                    velocity.len(),
+                    acceleration.len()
+                ),
+            });
+        }
+        let u = velocity;
+        let pose = vehicle;
+        let r = pose.rotation.inverse();
+        let c = pose.rotation * self.root_offset;
+        let (vc, w) = (
+            Vector3::new(u[0], u[1], u[2]),
+            Vector3::new(u[3], u[4], u[5]),
+        );
+        let (ac, dw) = (
+            Vector3::new(acceleration[0], acceleration[1], acceleration[2]),
+            Vector3::new(acceleration[3], acceleration[4], acceleration[5]),
+        );
+        // the origin is at −c from the centre of mass
+        let vo = vc - w.cross(&c);
+        let ao = ac - dw.cross(&c) - w.cross(&w.cross(&c));
+        // d/dt (Rᵀ x) = Rᵀ ẋ − ω_b × Rᵀ x
+        let wb = r * w;
+        let lin = r * ao - wb.cross(&(r * vo));
+        let ang = r * dw;
+        let joints = self.joints.iter().map(|j| acceleration[j.dof]).collect();
+        Ok((
+            Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z),
+            joints,
+        ))
+    }
+
+    /// Adds to every body the force of the part of its added mass rapier's scalar mass leaves
+    /// out (`added_mass_remainder`): `−R Δ Rᵀ a_B` at its centre of buoyancy, with `a_B` that
+    /// point's acceleration under the forces already on the bodies, solved with the whole
+    /// added mass: `(A + Σ J_Bᵀ R Δ Rᵀ J_B) u̇ = Σ Jᵀ w`, `A` the mass matrix rapier builds,
+    /// `J` each body's Jacobian, `w` the wrench on it, `J_B` its centre of buoyancy's. Call it
+    /// once all the step's other forces are on the bodies, right before rapier's step.
+    /// Velocity-product forces and constraint impulses (joint limits, contacts, a payload's
+    /// joints) are not in `w`: they act through the isotropic part only.
+    pub fn apply_added_mass_remainder(&self, world: &mut PhysicsWorld) -> Result<(), SimError> {
+        if self
+            .bodies
+            .iter()
+            .all(|b| b.added_mass_remainder == Vector3::zeros())
+        {
+            return Ok(());
+        }
+        let mb = self.rapier(world)?;
+        let n = mb.ndofs();
+        let mut mass = DMatrix::<f64>::zeros(n, n);
+        let mut force = DVector::<f64>::zeros(n);
+        let mut j = DMatrix::<f64>::zeros(6, n);
+        let mut product = DMatrix::<f64>::zeros(3, n);
+        let mut points = Vec::new();
+        for (b, body) in self.bodies.iter().enumerate() {
+            let Some(rb) = world.bodies.get(body.handle) else {
+                continue;
+            };
+            let jr = mb.body_jacobian(body.link);
+            for c in 0..n {
+                for r in 0..6 {
+                    j[(r, c)] = jr[(r, c)];
+                }
+            }
+            let (jv, jw) = (j.rows(0, 3), j.rows(3, 3));
+            let pose = self.pose(world, b);
+            let r = pose.rotation.to_rotation_matrix();
+            let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
+            // A += m J_vᵀ J_v + J_ωᵀ I J_ω; the generalized force Jᵀ w
+            mass.gemm_tr(body.moved_mass, &jv, &jv, 1.0);
+            product.gemm(1.0, &inertia, &jw, 0.0);
+            mass.gemm_tr(1.0, &jw, &product, 1.0);
+            force.gemv_tr(1.0, &jv, &convert::vector(rb.user_force()), 1.0);
+            force.gemv_tr(1.0, &jw, &convert::vector(rb.user_torque()), 1.0);
+            if body.added_mass_remainder == Vector3::zeros() {
+                continue;
+            }
+            // the centre of buoyancy's velocity: v_c + ω × (B − c)
+            let cob = pose * nalgebra::Point3::from(body.hydro.centre_of_buoyancy);
+            let arm = cob.coords - convert::vector(rb.center_of_mass());
+            let mut jb = jv.into_owned();
+            jb.gemm(-1.0, &arm.cross_matrix(), &jw, 1.0);
+            let remainder = r.matrix()
+                * Matrix3::from_diagonal(&body.added_mass_remainder)
+                * r.matrix().transpose();
+            product.gemm(1.0, &remainder, &jb, 0.0);
+            mass.gemm_tr(1.0, &jb, &product, 1.0);
+            points.push((body.handle, cob.coords, remainder, jb));
+        }
+        let Some(chol) = mass.cholesky() else {
+            return Err(SimError::Invalid {
+                what: "multibody".into(),
+                message: "its mass matrix with the added mass is not positive definite".into(),
+            });
+        };
+        let acceleration = chol.solve(&force);
+        for (handle, at, remainder, jb) in points {
+            let a = &jb * &acceleration;
+            let f = -remainder * Vector3::new(a[0], a[1], a[2]);
+            if let Some(rb) = world.bodies.get_mut(handle) {
+                rb.add_force_at_point(convert::to_vector(&f), convert::to_vector(&at), false);
+            }
+        }
+        Ok(())
     }
 }

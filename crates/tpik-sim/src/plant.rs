@@ -545,6 +545,8 @@ impl Plant {
                 }
             }
         }
+        // last: the added mass rapier's scalar masses leave out, from every force above
+        self.robot.apply_added_mass_remainder(&mut self.physics)?;
         self.physics.step();
         self.current.step(dt);
         self.steps += 1;

@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3, Vector6};
+use tpik_sim::noise::Noise;
 use tpik_sim::plant::Plant;
 use tpik_sim::thrusters::{Thruster, Thrusters};
-use tpik_sim::water::{HydroFile, Water};
+use tpik_sim::water::{Current, HydroFile, Water};
 
 const MASS: f64 = 100.0;
 
@@ -88,6 +89,90 @@ fn terminal_velocity_under_constant_thrust_is_the_root_of_the_drag_law() {
         v[0]
     );
     assert!(v.rows(1, 5).norm() < 1e-4 * v[0], "no other motion: {v:?}");
+}
+
+/// The vehicle's velocity relative to a current `current` (world = body axes) over 20 s,
+/// unpowered, from rest, sampled every second: (t, v_r).
+fn drift_in(current: Vector3<f64>, vehicle: &str) -> Vec<(f64, Vector6<f64>)> {
+    let mut plant = Plant::builder(URDF, "probe.urdf")
+        .hydrodynamics(hydro(vehicle))
+        .thrusters(one_thruster(Vector3::x()))
+        .current(Current::new(current, 0.0, 1.0, Noise::new(0, 0)))
+        .start(Isometry3::translation(0.0, 0.0, 5.0), &[0.0])
+        .build()
+        .unwrap();
+    let mut out = Vec::new();
+    for s in 1..=20_000 {
+        plant.step().unwrap();
+        if s % 1000 == 0 {
+            let v = plant.robot.vehicle_velocity(&plant.physics).unwrap();
+            let mut vr = v;
+            for i in 0..3 {
+                vr[i] -= current[i];
+            }
+            out.push((plant.time(), vr));
+        }
+    }
+    out
+}
+
+#[test]
+fn an_unpowered_body_takes_up_the_current_with_the_drag_laws_time_constant() {
+    // (m + m_a,i) v̇_r = −(D_l + D_q |v_r|) v_r along the current, from v_r(0) = −c:
+    // quadratic: v_r(t) = v_r0 / (1 + k |v_r0| t), k = D_q / (m + m_a,i);
+    // linear: v_r(t) = v_r0 e^{−t/τ}, τ = (m + m_a,i) / D_l.
+    // The added mass differs per axis (30, 49, 80 kg): the mean (53 kg) would be 10-20 % off.
+    // The step integrates the drag explicitly (Euler, h = 1 ms), which deviates from the
+    // closed form by, to first order, h k |v_r| ln(1 + k |v_r0| t) (quadratic) and
+    // h t / 2τ² (linear) of v_r: the test allows 1.5 times that.
+    let h = 1e-3;
+    let m = MASS + 0.01;
+    let (dq, dl, c) = (148.0, 20.0, 0.3);
+    let volume = neutral_volume();
+    let rest = "[0, 0, 0, 0, 0, 0]";
+    // quadratic drag in surge, a current along x
+    let drift = drift_in(
+        Vector3::new(c, 0.0, 0.0),
+        &format!(
+            "volume = {volume}\nadded_mass = [30, 49, 80, 0, 0, 0]\nlinear_drag = {rest}\nquadratic_drag = [{dq}, 0, 0, 0, 0, 0]"
+        ),
+    );
+    let k = dq / (m + 30.0);
+    for (t, vr) in &drift {
+        let expected = -c / (1.0 + k * c * t);
+        let euler = h * k * expected.abs() * (1.0 + k * c * t).ln();
+        let error = (vr[0] - expected) / expected;
+        assert!(
+            error.abs() < 1.5 * euler + 1e-9,
+            "t = {t}: v_r {} vs {expected} (relative {error:.2e}, Euler's {euler:.2e})",
+            vr[0]
+        );
+        // off the current's axis: only what the tip's 10 g, 5 cm off the vehicle's centre,
+        // turns the drag into (a pitch of 1e-4 rad in 20 s)
+        assert!(vr.rows(1, 5).norm() < 1e-3 * c, "t = {t}: {vr:?}");
+    }
+    // linear drag in sway, a current along y
+    let drift = drift_in(
+        Vector3::new(0.0, c, 0.0),
+        &format!(
+            "volume = {volume}\nadded_mass = [30, 49, 80, 0, 0, 0]\nlinear_drag = [0, {dl}, 0, 0, 0, 0]\nquadratic_drag = {rest}"
+        ),
+    );
+    let tau = (m + 49.0) / dl;
+    for (t, vr) in &drift {
+        let expected = -c * (-t / tau).exp();
+        let euler = h * t / (2.0 * tau * tau);
+        let error = (vr[1] - expected) / expected;
+        assert!(
+            error.abs() < 1.5 * euler + 1e-9,
+            "t = {t}: v_r {} vs {expected} (relative {error:.2e}, Euler's {euler:.2e})",
+            vr[1]
+        );
+        assert!(
+            vr[0].abs() + vr.rows(2, 4).norm() < 1e-3 * c,
+            "t = {t}: {vr:?}"
+        );
+    }
 }
 
 #[test]

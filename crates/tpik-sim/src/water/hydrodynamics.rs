@@ -1,7 +1,36 @@
 //! The hydrodynamic parameters of one body and the forces the water puts on it: Fossen's
 //! drag `τ_D = −(D_l + D_q |ν_r|) ν_r` on the velocity relative to the water, buoyancy
-//! `ρ V g` at the centre of buoyancy (REFERENCE §2.1). Added mass is not a force here: the
-//! multibody folds it into each body's inertia (gravity stays the true mass's).
+//! `ρ V g` at the centre of buoyancy (REFERENCE §2.1).
+//!
+//! Added mass `M_A = diag(m_x, m_y, m_z, I_x, I_y, I_z)` (body axes, at the centre of
+//! buoyancy) resists acceleration, not gravity (the weight stays the true mass's). rapier
+//! gives each body one scalar mass and a 3×3 inertia, so it is split in two:
+//! - folded into the body's rapier inertia: the rotational part whole, and the mean
+//!   `s = (m_x + m_y + m_z)/3` of the translational part as a point mass at the centre of
+//!   buoyancy ([`Hydrodynamics::isotropic_added_mass`]);
+//! - the remainder `Δ = diag(m_x − s, m_y − s, m_z − s)`
+//!   ([`Hydrodynamics::added_mass_remainder`]) as a force `−R Δ Rᵀ a_B` at the centre of
+//!   buoyancy, with `a_B` that point's acceleration solved in the same step from the forces
+//!   applied to the multibody and its mass matrix with the whole added mass
+//!   ([`crate::multibody::Multibody::apply_added_mass_remainder`]). It is not last step's
+//!   acceleration (UUV Simulator's and Gazebo's force, which oscillates when the remainder
+//!   is not small against the mass): nothing lags, so nothing oscillates.
+//!
+//! What it costs: every force tpik applies (drag, buoyancy, weight, thrusts, joint torques)
+//! accelerates every body through its whole per-axis added mass, exactly (a step force
+//! from rest gives `F/(m + m_i)` on axis `i` to rounding, `tests/added_mass.rs`; the arm's
+//! accelerations at rest equal Pinocchio's with `M + Σ J_Bᵀ M_A J_B` to 1e-13,
+//! `tests/python/test_pinocchio.py`). Two kinds of force do not go through the solve:
+//! velocity-product forces (centripetal, Coriolis, gyroscopic) and rapier's constraint
+//! impulses (joint limits, contacts, a payload's joints). They see the isotropic part only:
+//! their share of a body's acceleration along body axis `i` is `(m + m_i)/(m + s)` times
+//! the exact one (a cylinder link of mass `m` and added mass `m_w` across its axis: along
+//! it `m/(m + 2m_w/3)`, across it `(m + m_w)/(m + 2m_w/3)`; TRIDENT's arm links, `m_w` =
+//! 0.26-0.63 `m`: down to 0.70 along their axis, up to 1.15 across it; the vehicle's added
+//! mass is isotropic: exact), and the remainder's own velocity-product terms (part
+//! of Fossen's `C_A(ν)`) are left out, as the rest of `C_A` is. The box payload's added
+//! mass is isotropic (ρV on every axis): it has no remainder. Along with all of the added
+//! mass, the fluid's own acceleration (a varying current) is not felt.
 //!
 //! Parameters come from a side file next to the URDF (`urdf/<robot>.hydro.toml`, see
 //! [`HydroFile`]); what it leaves out comes from the body's collision shapes:
@@ -176,10 +205,21 @@ impl Hydrodynamics {
         })
     }
 
-    /// The translational added mass folded into the body's (scalar) mass: the mean of the
-    /// three diagonal terms (rapier's mass is isotropic; the Girona 500's is).
+    /// The translational added mass folded into the body's (scalar) rapier mass: the mean
+    /// of the three diagonal terms (the Girona 500's is isotropic: all of it).
     pub fn isotropic_added_mass(&self) -> f64 {
         (self.added_mass[0] + self.added_mass[1] + self.added_mass[2]) / 3.0
+    }
+
+    /// The rest of the translational added mass, per body axis (kg, summing to 0): applied
+    /// as a force solved with the multibody's accelerations (module doc).
+    pub fn added_mass_remainder(&self) -> Vector3<f64> {
+        let s = self.isotropic_added_mass();
+        Vector3::new(
+            self.added_mass[0] - s,
+            self.added_mass[1] - s,
+            self.added_mass[2] - s,
+        )
     }
 
     fn check(&self, body: &str, file: &str) -> Result<(), SimError> {
