@@ -1,16 +1,21 @@
 //! Actions (sets of levels with smooth transitions) and the vehicle's actuated velocities,
 //! through the shipped TRIDENT stack.
 
-use nalgebra::{Isometry3, Vector3};
+mod common;
+
+use common::{Budget, Level, bounded_solve, rel_err};
+use nalgebra::{Isometry3, SVector, Vector3};
+use tpik::core::Result as TpikResult;
 use tpik::core::config;
 use tpik::core::controller::Input;
 use tpik::core::model::urdf;
+use tpik::core::tasks::{AnyTask, Context, Rows, Task};
 use tpik::kinematic::{DOF, FRAMES, TridentController};
 
 const STACK: &str = include_str!("../config/trident.toml");
 const ACTION: &str = "[[action]]
 name = \"grasp\"
-levels = [\"joint limits\", \"manipulability\", \"vision and attitude\", \"end-effector pose\"]
+levels = [\"end-effector pose\"]
 transition = 2.0
 ";
 const ROLL: &str = "actuated = [\"surge\", \"sway\", \"heave\", \"pitch\", \"yaw\"]";
@@ -59,15 +64,57 @@ fn the_first_action_is_active_from_the_first_step() {
     assert!(distance(a.as_slice(), b.as_slice()) < 1e-12, "{a} vs {b}");
 }
 
+/// Joints 0 and 3 at their upper limits, joint 1 past its lower one (their rows fully
+/// active), the others more than the band inside theirs (inactive).
+const AT_LIMITS: [f64; 7] = [1.6, -0.35, 0.0, 2.3, 0.3, -0.6, 0.2];
+
+#[test]
+fn the_safety_levels_are_at_full_strength_from_the_first_step_of_the_action() {
+    // the action starts (as the simulator starts it, at the first vision estimate): its own
+    // level, the end-effector pose, fades in from 0; the levels above it must not
+    let mut with = build(STACK);
+    with.set_action(0, 0.0).unwrap();
+    let mut without = build(&edit(STACK, ACTION, ""));
+    let mut i = input(0.0);
+    i.q = &AT_LIMITS;
+    // the object by the hand: no velocity bound binds, so the levels are not coupled
+    // through the budget's final scaling (tests/properties.rs tests that scaling)
+    i.object = Isometry3::translation(1.3, 0.0, -1.0);
+    let a = with.step(&i).unwrap().y;
+    let reports: Vec<f64> = with.reports().iter().map(|r| r.saturation).collect();
+    let b = without.step(&i).unwrap().y;
+    let all = reports
+        .iter()
+        .chain(without.reports().iter().map(|r| &r.saturation));
+    assert!(all.into_iter().all(|f| *f == 1.0), "{reports:?}");
+    assert_eq!(with.task_state(0).unwrap().activation, 1.0);
+    for j in [0, 1, 3] {
+        // the joint-limit row of joint j is e_jᵀ: its achieved rate is q̇_j
+        assert!(
+            (a[j] - b[j]).abs() < 1e-12 && b[j].abs() > 0.05,
+            "joint {j}: {} with the action starting, {} without actions",
+            a[j],
+            b[j]
+        );
+    }
+    // and the end-effector level is off at this instant: the solutions differ elsewhere
+    assert!(distance(a.as_slice(), b.as_slice()) > 0.01, "{a} vs {b}");
+}
+
 #[test]
 fn a_transition_is_continuous_and_ends_in_the_new_action() {
-    // a second action without the end-effector level, switched to at t = 1 s
-    let approach = "[[action]]
+    // a second action without the end-effector level, switched to at t = 1 s; both name
+    // the three safety levels, which makes them safety levels too (in every action)
+    let safety = "\"joint limits\", \"manipulability\", \"vision and attitude\"";
+    let grasp = ACTION.replace("[\"end-effector", &format!("[{safety}, \"end-effector"));
+    let approach = format!(
+        "[[action]]
 name = \"approach\"
-levels = [\"joint limits\", \"manipulability\", \"vision and attitude\"]
+levels = [{safety}]
 transition = 2.0
-";
-    let text = edit(STACK, ACTION, &format!("{ACTION}\n{approach}"));
+"
+    );
+    let text = edit(STACK, ACTION, &format!("{grasp}\n{approach}"));
     let mut c = build(&text);
     let start = c.step(&input(0.0)).unwrap().y;
     c.set_action(1, 1.0).unwrap();
@@ -101,6 +148,115 @@ transition = 2.0
     );
     // 2 s of smooth ramp in 200 steps: no step near the total change
     assert!(largest < moved / 20.0, "largest step {largest} of {moved}");
+}
+
+/// Collects the rows a task writes.
+#[derive(Default)]
+struct Collected {
+    j: Vec<Vec<f64>>,
+    a: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Rows<f64, DOF> for Collected {
+    fn push(&mut self, row: &SVector<f64, DOF>, activation: f64, reference: f64) -> TpikResult<()> {
+        self.j.push(row.iter().copied().collect());
+        self.a.push(activation);
+        self.x.push(reference);
+        Ok(())
+    }
+}
+
+/// Every level's rows as the controller's tasks wrote them at its last step, full columns.
+fn stack_rows(c: &mut TridentController) -> Vec<Collected> {
+    let levels = (0..c.task_count())
+        .map(|i| c.task_level(i).unwrap())
+        .max()
+        .unwrap()
+        + 1;
+    let tasks: Vec<(usize, AnyTask<f64, DOF>)> = (0..c.task_count())
+        .map(|i| (c.task_level(i).unwrap(), *c.task_mut(i).unwrap()))
+        .collect();
+    let object = Isometry3::translation(2.0, 0.5, 2.4);
+    let ctx = Context {
+        model: c.model(),
+        kinematics: c.kinematics(),
+        object: &object,
+    };
+    let mut out: Vec<Collected> = (0..levels).map(|_| Collected::default()).collect();
+    for (level, task) in &tasks {
+        Task::<f64, DOF, FRAMES>::write(task, &ctx, &mut out[*level]).unwrap();
+    }
+    out
+}
+
+#[test]
+fn masking_roll_is_solving_without_its_column() {
+    // the shipped stack (roll unactuated) against tests/common's dense iCAT of the same rows
+    // with the roll column deleted, with the stack's velocity budget, on 12 unknowns
+    let mut c = build(STACK);
+    let roll = DOF - 6 + 3;
+    let keep: Vec<usize> = (0..DOF).filter(|&k| k != roll).collect();
+    let (model, _) = urdf::load::<f64, DOF, FRAMES>("urdf/trident.urdf").unwrap();
+    let mut upper: Vec<f64> = (0..DOF - 6)
+        .map(|j| model.limits(j).unwrap().velocity)
+        .collect();
+    upper.extend([0.5, 0.5, 0.5, 0.3, 0.3, 0.3]);
+    let upper: Vec<f64> = keep.iter().map(|&k| upper[k]).collect();
+    let lower: Vec<f64> = upper.iter().map(|u| -u).collect();
+    let mut worst = 0.0f64;
+    let mut bound = 0;
+    for k in 0..20 {
+        let mut i = input(0.0);
+        i.vehicle = Isometry3::new(
+            Vector3::new(0.1 * k as f64, 0.0, 0.0),
+            Vector3::new(0.1, -0.15, 0.3 * k as f64),
+        );
+        let y = c.step(&i).unwrap().y;
+        assert_eq!(y[roll], 0.0, "state {k}: roll rate {}", y[roll]);
+        let rows = stack_rows(&mut c);
+        let levels: Vec<Level> = rows
+            .iter()
+            .map(|r| Level {
+                j: faer::Mat::from_fn(r.a.len(), keep.len(), |i, col| r.j[i][keep[col]]),
+                a: r.a.clone(),
+                x: r.x.clone(),
+            })
+            .collect();
+        let w: Vec<f64> = keep
+            .iter()
+            .map(|&k| if k < DOF - 6 { 0.0 } else { 1.0 })
+            .collect();
+        let mut budget = Budget::new(&lower, &upper, 0.1);
+        let want = bounded_solve(
+            &levels,
+            None,
+            keep.len(),
+            (1e-4, 1e-2, 1.0),
+            Some(&w),
+            &mut budget,
+        );
+        bound += budget.factors.iter().any(|f| *f < 1.0) as usize;
+        let got: Vec<f64> = keep.iter().map(|&k| y[k]).collect();
+        let err = rel_err(&got, &want);
+        worst = worst.max(err);
+        assert!(err < 1e-8, "state {k}: {err:e}\n{got:?}\n{want:?}");
+        // every task row achieves what the reduced solve achieves
+        for (r, l) in rows.iter().zip(&levels) {
+            for (row, full) in r.j.iter().enumerate() {
+                let jy: f64 = full.iter().zip(y.iter()).map(|(a, b)| a * b).sum();
+                let reduced: f64 = (0..keep.len()).map(|col| l.j[(row, col)] * want[col]).sum();
+                assert!(
+                    (jy - reduced).abs() < 1e-8 * (1.0 + reduced.abs()),
+                    "state {k}"
+                );
+            }
+        }
+    }
+    println!(
+        "worst relative difference from the reduced solve: {worst:e}; {bound} of 20 states saturated"
+    );
+    assert!(bound > 0, "the budget binds in some states");
 }
 
 #[test]

@@ -194,35 +194,60 @@ fn y_is_continuous_in_every_activation() {
 }
 
 #[test]
-fn singular_and_rank_deficient_jacobians_give_bounded_y() {
+fn near_singular_and_rank_deficient_jacobians_give_y_bounded_by_the_regularization() {
+    // level 0: two rows 3e-4 apart; level 1: two nearly dependent rows; level 2: rank 1 of
+    // 6 rows plus 3e-4 of noise. The small singular values (squares ~1e-8..1e-6) lie above
+    // the hard 1e-8 drop and inside the bell (threshold 1e-4): only λ bounds y there
+    let (mut worst_reg, mut worst_plain) = ([0.0f64; 2], [0.0f64; 2]);
+    let mut blown = [0; 2];
     for seed in 0..300 {
         let mut r = rng(16_000 + seed);
         let mut levels = random_levels(&mut r, 9, &[4, 3, 6], false);
-        // level 0: two equal rows; level 1: nearly dependent; level 2: rank 1 of 6 rows
+        let noise = random_vec(&mut r, 9 + 9 + 54, 3e-4);
         for c in 0..9 {
-            levels[0].j[(1, c)] = levels[0].j[(0, c)];
-            levels[1].j[(2, c)] = levels[1].j[(1, c)] * (1.0 + 1e-7);
+            levels[0].j[(1, c)] = levels[0].j[(0, c)] + noise[c];
+            levels[1].j[(2, c)] = levels[1].j[(1, c)] + noise[9 + c];
         }
         let u = random_vec(&mut r, 6, 1.0);
         let v = random_vec(&mut r, 9, 1.0);
-        levels[2].j = faer::Mat::from_fn(6, 9, |i, c| u[i] * v[c]);
+        levels[2].j = faer::Mat::from_fn(6, 9, |i, c| u[i] * v[c] + noise[18 + 9 * i + c]);
         for l in levels.iter_mut() {
-            for a in l.a.iter_mut() {
-                *a = 1.0;
-            }
+            l.a.fill(1.0);
         }
         let w = vec![1.0; 9];
-        let mut bounded = Solver::<f64, 9>::new(Params::icat(1e-3, 1e-4, 1.0).unwrap());
-        let y = tpik_solve(&mut bounded, &levels, &[false; 3], Some(&w)).unwrap();
-        assert!(
-            y.iter().all(|v| v.is_finite()) && norm(&y) < 1e3,
-            "seed {seed}: {}",
+        let solve = |params: Params<f64>| {
+            let mut s = Solver::<f64, 9>::new(params);
+            let y = tpik_solve(&mut s, &levels, &[false; 3], Some(&w)).unwrap();
+            assert!(y.iter().all(|v| v.is_finite()), "seed {seed}");
             norm(&y)
-        );
-        let mut paper = Solver::<f64, 9>::new(Params::paper(1e-3, 1e-4).unwrap());
-        let y = tpik_solve(&mut paper, &levels, &[false; 3], Some(&w)).unwrap();
-        assert!(norm(&y) < 1e3, "seed {seed}: {}", norm(&y));
+        };
+        for (k, (reg, plain)) in [
+            (Params::icat(1e-3, 1e-4, 1.0), Params::icat(0.0, 1e-4, 1.0)),
+            (Params::paper(1e-3, 1e-4), Params::paper(1e-15, 1e-4)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (bounded, unbounded) = (solve(reg.unwrap()), solve(plain.unwrap()));
+            // the largest gain of a regularized inverse is 1/√threshold = 100, at the bell's
+            // edge; the paper's form compounds it over its rows one after the other
+            let bound = [1e2, 1e3][k];
+            assert!(bounded < bound, "seed {seed}, form {k}: |y| = {bounded}");
+            worst_reg[k] = worst_reg[k].max(bounded);
+            worst_plain[k] = worst_plain[k].max(unbounded);
+            blown[k] += (unbounded > bound) as usize;
+        }
     }
+    println!(
+        "|y| at most {:.1} (iCAT) and {:.1} (paper) regularized; {:.1e} and {:.1e} without \
+         ({blown:?} of 300 above the bounds)",
+        worst_reg[0], worst_reg[1], worst_plain[0], worst_plain[1]
+    );
+    // the same hierarchies without λ: y is not bounded, so the bound above is λ's doing
+    assert!(
+        blown.iter().all(|&b| b > 200),
+        "{blown:?} of 300 cases blow up without λ"
+    );
 }
 
 #[test]
@@ -292,33 +317,198 @@ fn the_least_priority_level_runs_and_minimizes_the_vehicle_velocity() {
     }
 }
 
+/// Bounds of random widths per component, asymmetric, some of them infinite.
+fn random_bounds(r: &mut rand_chacha::ChaCha8Rng, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let w = random_vec(r, 2 * n, 1.0);
+    let lower = (0..n)
+        .map(|i| {
+            if i % 5 == 4 {
+                f64::NEG_INFINITY
+            } else {
+                -0.1 - 0.5 * w[i].abs()
+            }
+        })
+        .collect();
+    let upper = (0..n)
+        .map(|i| {
+            if i % 7 == 5 {
+                f64::INFINITY
+            } else {
+                0.1 + 0.5 * w[n + i].abs()
+            }
+        })
+        .collect();
+    (lower, upper)
+}
+
 #[test]
-fn saturation_keeps_y_in_bounds_and_serves_higher_levels_first() {
-    for seed in 0..200 {
+fn the_velocity_budget_is_the_authors_scheme() {
+    // the budget of every level against tests/common's own implementation of the authors'
+    // saturation (REFERENCE §1.2) over the dense reference recursions, in both forms
+    let n = 9;
+    let (mut bound, mut floored) = (0, 0);
+    for seed in 0..300 {
         let mut r = rng(19_000 + seed);
-        let mut levels = random_levels(&mut r, 9, &[2, 3], true);
+        let mut levels = random_levels(&mut r, n, &[2, 3, 2], false);
         for l in levels.iter_mut() {
             for x in l.x.iter_mut() {
                 *x *= 10.0;
             }
         }
+        let (lower, upper) = random_bounds(&mut r, n);
+        let floor = [0.0, 0.1, 0.5][(seed % 3) as usize];
+        let w: Vec<f64> = (0..n).map(|i| if i < 4 { 0.3 } else { 1.0 }).collect();
+        let (lambda, th, eta) = (1e-3, 1e-4, 1.0);
+        for paper in [false, true] {
+            let params = if paper {
+                Params::paper(lambda, th).unwrap()
+            } else {
+                Params::icat(lambda, th, eta).unwrap()
+            };
+            let mut s = Solver::<f64, 9>::new(params);
+            s.set_bounds(&to_svector(&lower), &to_svector(&upper), floor)
+                .unwrap();
+            let got = tpik_solve(&mut s, &levels, &[false; 3], Some(&w)).unwrap();
+            let mut budget = Budget::new(&lower, &upper, floor);
+            let kinds = [true; 3];
+            let want = bounded_solve(
+                &levels,
+                paper.then_some(&kinds[..]),
+                n,
+                (lambda, th, eta),
+                Some(&w),
+                &mut budget,
+            );
+            let err = rel_err(&got, &want);
+            assert!(
+                err < 1e-9,
+                "seed {seed}, paper {paper}: {err:e}\n{got:?}\n{want:?}"
+            );
+            assert!(
+                (0..n).all(|i| got[i] >= lower[i] - 1e-12 && got[i] <= upper[i] + 1e-12),
+                "seed {seed}: {got:?} leaves the bounds"
+            );
+            if !paper {
+                // the reports give the factor each level's increment was scaled by
+                let reported: Vec<f64> = s.reports().iter().map(|r| r.saturation).collect();
+                let skipped = levels
+                    .iter()
+                    .filter(|l| l.a.iter().all(|&a| a == 0.0))
+                    .count();
+                assert_eq!(reported.len(), budget.factors.len() + skipped);
+                let mut k = 0;
+                for (rep, l) in s
+                    .reports()
+                    .iter()
+                    .zip(levels.iter().map(Some).chain([None]))
+                {
+                    if l.is_some_and(|l| l.a.iter().all(|&a| a == 0.0)) {
+                        continue;
+                    }
+                    assert!(
+                        (rep.saturation - budget.factors[k]).abs() < 1e-9,
+                        "seed {seed}"
+                    );
+                    k += 1;
+                }
+                bound += budget.factors.iter().any(|f| *f < 1.0) as usize;
+                floored +=
+                    (floor > 0.0 && budget.factors.iter().skip(1).any(|f| *f < 1.0)) as usize;
+            }
+        }
+    }
+    // the bounds bind in most cases, below the first level too: the test can fail
+    assert!(
+        bound > 250 && floored > 100,
+        "{bound} bound, {floored} with a floor"
+    );
+}
+
+#[test]
+fn a_level_the_budget_suffices_for_keeps_what_it_achieved() {
+    // level 0 fully active, feasible, its increment inside the bounds: the saturated lower
+    // levels spend only what it left, in its null space, so its achieved rate is the
+    // unbounded solve's; the lower levels get less than unbounded
+    let n = 9;
+    let mut cut = 0;
+    for seed in 0..300 {
+        let mut r = rng(19_500 + seed);
+        let mut levels = random_levels(&mut r, n, &[2, 3, 3], true);
+        levels[0].a = vec![1.0; 2];
+        for x in levels[0].x.iter_mut() {
+            *x *= 0.1;
+        }
+        for l in levels.iter_mut().skip(1) {
+            for x in l.x.iter_mut() {
+                *x *= 20.0;
+            }
+        }
         let bound = SVector::<f64, 9>::repeat(0.5);
-        let mut s = Solver::<f64, 9>::new(icat_exact(1.0));
-        s.set_bounds(&-bound, &bound, 0.0).unwrap();
-        let y = tpik_solve(&mut s, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
-        assert!(
-            y.iter().all(|v| v.abs() <= 0.5 + 1e-12),
-            "seed {seed}: {y:?}"
-        );
-        // the first level's increment is only scaled, so it keeps its direction
-        let rep = s.reports();
-        assert!(rep[0].saturation <= 1.0 && rep[1].saturation <= rep[0].saturation.max(1.0));
-        // with the authors' 10 % floor the final scaling still lands inside the bounds
-        s.set_bounds(&-bound, &bound, 0.1).unwrap();
-        let y = tpik_solve(&mut s, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
-        assert!(
-            y.iter().all(|v| v.abs() <= 0.5 + 1e-12),
-            "seed {seed}: {y:?}"
-        );
+        for params in [icat_exact(1.0), paper_exact()] {
+            let mut s = Solver::<f64, 9>::new(params);
+            let free = tpik_solve(&mut s, &levels, &[false; 3], Some(&[1.0; 9])).unwrap();
+            s.set_bounds(&-bound, &bound, 0.0).unwrap();
+            let got = tpik_solve(&mut s, &levels, &[false; 3], Some(&[1.0; 9])).unwrap();
+            if s.reports()[0].saturation < 1.0 {
+                continue; // the budget does not suffice for level 0 itself
+            }
+            let j0 = to_smatrix::<2, 9>(&levels[0].j);
+            let (a, b) = (j0 * to_svector::<9>(&got), j0 * to_svector::<9>(&free));
+            assert!(
+                (a - b).norm() < 1e-9 * b.norm().max(1e-3),
+                "seed {seed}: {a} vs {b}"
+            );
+            assert!(
+                got.iter().all(|v| v.abs() <= 0.5 + 1e-12),
+                "seed {seed}: {got:?}"
+            );
+            if s.reports()[1].saturation < 0.99 {
+                // level 1's increment was cut: it achieves strictly less than unbounded
+                let active: Vec<usize> = (0..3).filter(|&i| levels[1].a[i] > 0.0).collect();
+                let err = |y: &[f64]| {
+                    let jy = to_smatrix::<3, 9>(&levels[1].j) * to_svector::<9>(y);
+                    active
+                        .iter()
+                        .map(|&i| (levels[1].x[i] - jy[i]).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                };
+                assert!(err(&got) > err(&free) + 1e-6, "seed {seed}");
+                cut += 1;
+            }
+        }
+    }
+    assert!(cut > 200, "level 1 was cut in {cut} of 600 cases");
+}
+
+#[test]
+fn the_budget_floor_keeps_authority_for_lower_levels() {
+    // worked by hand: level 0 asks far along (1, 1, 0) and takes the whole budget of y₀ and
+    // y₁ (0.5 each); level 1 asks far along y₀, possible only along (1, -1, 0), the null
+    // space of level 0. Its increment t(1, -1, 0) fits the floor f·0.5 left of y₀'s budget:
+    // t = f/2; then y = (0.5 + f/2, 0.5 - f/2, 0) is scaled into the bounds by 1/(1 + f).
+    let bound = SVector::<f64, 3>::repeat(0.5);
+    let j0 = nalgebra::SMatrix::<f64, 1, 3>::new(1.0, 1.0, 0.0) / 2f64.sqrt();
+    let j1 = nalgebra::SMatrix::<f64, 1, 3>::new(1.0, 0.0, 0.0);
+    for floor in [0.0, 0.1, 0.5, 1.0] {
+        for params in [icat_exact(1.0), paper_exact()] {
+            let mut s = Solver::<f64, 3>::new(params);
+            s.set_bounds(&-bound, &bound, floor).unwrap();
+            s.reset();
+            s.equality(&j0, &SVector::<f64, 1>::new(100.0), 1.0)
+                .unwrap();
+            s.equality(&j1, &SVector::<f64, 1>::new(100.0), 1.0)
+                .unwrap();
+            let y = s.finish().unwrap();
+            let t = floor / 2.0;
+            let want = nalgebra::Vector3::new(0.5 + t, 0.5 - t, 0.0) / (1.0 + floor);
+            assert!(
+                (y - want).norm() < 1e-9,
+                "floor {floor} {:?}: {y} vs {want}",
+                params.algorithm()
+            );
+            let rep = s.reports();
+            assert!((rep[0].saturation - 0.5 * 2f64.sqrt() / 100.0).abs() < 1e-12);
+        }
     }
 }

@@ -468,7 +468,8 @@ fn stack<const N: usize>(
         }
         writeln!(
             w,
-            "    c.set_actions({masks:?}, T::lit({}))?;",
+            "    c.set_actions(&{:?}, T::lit({}))?;",
+            &masks[..cfg.actions.len()],
             lit(duration)
         )
         .unwrap();

@@ -101,6 +101,19 @@ pub fn reg_pinv(m: &Mat<f64>, lambda: f64, th: f64) -> Mat<f64> {
 
 /// One iCAT level exactly as REFERENCE §1.2 writes it, on dense matrices.
 pub fn icat_level(l: &Level, q: &mut Mat<f64>, rho: &mut Mat<f64>, lambda: f64, th: f64, eta: f64) {
+    icat_level_bounded(l, q, rho, lambda, th, eta, None);
+}
+
+/// [`icat_level`] with the level's increment of `ρ` spent from a velocity budget.
+pub fn icat_level_bounded(
+    l: &Level,
+    q: &mut Mat<f64>,
+    rho: &mut Mat<f64>,
+    lambda: f64,
+    th: f64,
+    eta: f64,
+    budget: Option<&mut Budget>,
+) {
     if l.a.iter().all(|&a| a == 0.0) {
         return;
     }
@@ -119,10 +132,83 @@ pub fn icat_level(l: &Level, q: &mut Mat<f64>, rho: &mut Mat<f64>, lambda: f64, 
     let w = &x * &xq;
     let xdot = Mat::from_fn(m, 1, |i, _| l.x[i]);
     let e = &xdot - &l.j * &*rho;
-    let new_rho = &*rho + &*q * &xi * &w * &e;
+    let delta = &*q * &xi * &w * &e;
     let new_q = &*q * (&eye_n - &xi * &x);
-    *rho = new_rho;
+    spend(rho, delta, budget);
     *q = new_q;
+}
+
+/// `ρ += Δ`, with `Δ` first scaled into `budget` (and spent from it) if there is one.
+fn spend(rho: &mut Mat<f64>, delta: Mat<f64>, budget: Option<&mut Budget>) {
+    let mut d: Vec<f64> = (0..delta.nrows()).map(|i| delta[(i, 0)]).collect();
+    if let Some(b) = budget {
+        b.spend(&mut d);
+    }
+    for (i, v) in d.iter().enumerate() {
+        rho[(i, 0)] += v;
+    }
+}
+
+/// The velocity saturation of the authors' library (REFERENCE §1.2), from its description:
+/// each level's increment is scaled uniformly (its direction kept) so that it fits the budget
+/// left per component; the budget then shrinks by the increment, but never below `floor`
+/// times the original bound; the final `y` is scaled uniformly into the original bounds.
+#[derive(Clone, Debug)]
+pub struct Budget {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub floor: f64,
+    left_lower: Vec<f64>,
+    left_upper: Vec<f64>,
+    /// The factor each increment was scaled by, in order.
+    pub factors: Vec<f64>,
+}
+
+impl Budget {
+    pub fn new(lower: &[f64], upper: &[f64], floor: f64) -> Self {
+        Self {
+            lower: lower.to_vec(),
+            upper: upper.to_vec(),
+            floor,
+            left_lower: lower.to_vec(),
+            left_upper: upper.to_vec(),
+            factors: Vec::new(),
+        }
+    }
+
+    /// The largest `s ≤ 1` with `lo ≤ s·d ≤ hi` componentwise (`lo ≤ 0 ≤ hi`).
+    fn fit(d: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+        let mut s: f64 = 1.0;
+        for i in 0..d.len() {
+            if d[i] > 0.0 && d[i] * s > hi[i] {
+                s = hi[i] / d[i];
+            } else if d[i] < 0.0 && d[i] * s < lo[i] {
+                s = lo[i] / d[i];
+            }
+        }
+        s
+    }
+
+    pub fn spend(&mut self, d: &mut [f64]) {
+        let s = Self::fit(d, &self.left_lower, &self.left_upper);
+        self.factors.push(s);
+        for i in 0..d.len() {
+            d[i] *= s;
+            if self.upper[i].is_finite() {
+                self.left_upper[i] = (self.left_upper[i] - d[i]).max(self.floor * self.upper[i]);
+            }
+            if self.lower[i].is_finite() {
+                self.left_lower[i] = (self.left_lower[i] - d[i]).min(self.floor * self.lower[i]);
+            }
+        }
+    }
+
+    pub fn clamp(&self, y: &mut [f64]) {
+        let s = Self::fit(y, &self.lower, &self.upper);
+        for v in y.iter_mut() {
+            *v *= s;
+        }
+    }
 }
 
 /// The least-priority level `min ‖diag(w) y‖²` as a level (J = diag(w), A = I, ẋ = 0).
@@ -184,6 +270,19 @@ pub fn paper_level(
     lambda: f64,
     th: f64,
 ) {
+    paper_level_bounded(l, rows, q, rho, lambda, th, None);
+}
+
+/// [`paper_level`] with each row's (or the equality level's) increment spent from a budget.
+pub fn paper_level_bounded(
+    l: &Level,
+    rows: bool,
+    q: &mut Mat<f64>,
+    rho: &mut Mat<f64>,
+    lambda: f64,
+    th: f64,
+    mut budget: Option<&mut Budget>,
+) {
     let n = q.nrows();
     let eye = Mat::<f64>::identity(n, n);
     let parts: Vec<(Vec<usize>, f64)> = if rows {
@@ -201,9 +300,9 @@ pub fn paper_level(
         let xd = Mat::from_fn(idx.len(), 1, |r, _| l.x[idx[r]]);
         let ghat = &g * &*q;
         let pinv = paper_pinv(&ghat, alpha, lambda, th);
-        let new_rho = &*rho + &*q * &pinv * (&xd - &g * &*rho) * alpha;
+        let delta = &*q * &pinv * (&xd - &g * &*rho) * alpha;
         let new_q = &*q * (&eye - &pinv * &ghat * alpha);
-        *rho = new_rho;
+        spend(rho, delta, budget.as_deref_mut());
         *q = new_q;
     }
 }
@@ -385,4 +484,32 @@ pub fn perturbed(q: &[f64], pose: &Isometry3<f64>, k: usize, s: f64) -> (Vec<f64
         p.rotation *= UnitQuaternion::from_scaled_axis(e);
     }
     (q, p)
+}
+
+/// [`icat_solve`] (or [`paper_solve`] when `paper` gives the level kinds) with the authors'
+/// velocity budget: every level's increment, the least-priority one's included, spent from
+/// `budget`, and the result scaled into the bounds.
+pub fn bounded_solve(
+    levels: &[Level],
+    paper: Option<&[bool]>,
+    n: usize,
+    (lambda, th, eta): (f64, f64, f64),
+    lp: Option<&[f64]>,
+    budget: &mut Budget,
+) -> Vec<f64> {
+    let mut q = Mat::<f64>::identity(n, n);
+    let mut rho = Mat::<f64>::zeros(n, 1);
+    let lp_level = lp.map(least_priority_level);
+    for (k, l) in levels.iter().chain(lp_level.as_ref()).enumerate() {
+        match paper {
+            Some(kinds) => {
+                let rows = kinds.get(k).copied().unwrap_or(false);
+                paper_level_bounded(l, rows, &mut q, &mut rho, lambda, th, Some(budget));
+            }
+            None => icat_level_bounded(l, &mut q, &mut rho, lambda, th, eta, Some(budget)),
+        }
+    }
+    let mut y: Vec<f64> = (0..n).map(|i| rho[(i, 0)]).collect();
+    budget.clamp(&mut y);
+    y
 }

@@ -189,13 +189,15 @@ fn floor() -> f64 {
     0.1
 }
 
-/// `[[action]]`.
+/// `[[action]]`: a set of levels the mission switches to. The levels no action names (and,
+/// with two actions or more, those every action names) belong to every action: the safety
+/// levels, never faded, at full strength from the first step.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ActionConfig {
     /// Its name.
     pub name: String,
-    /// The names of its levels.
+    /// The names of its own levels (those that fade in when it starts).
     pub levels: Vec<String>,
     /// Transition time in seconds.
     #[serde(default = "half")]
@@ -730,6 +732,7 @@ impl StackConfig {
                 });
             }
             let mut masks = [0u64; MAX_ACTIONS];
+            let count = self.actions.len();
             let mut duration = 0.5;
             for (ai, action) in self.actions.iter().enumerate() {
                 for name in &action.levels {
@@ -747,7 +750,7 @@ impl StackConfig {
                 }
                 duration = action.transition;
             }
-            c.set_actions(masks, T::lit(duration))
+            c.set_actions(&masks[..count], T::lit(duration))
                 .map_err(|e| fail("action".into(), e))?;
         }
         Ok(c)

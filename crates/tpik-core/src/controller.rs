@@ -220,16 +220,21 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
         self.solver.set_bounds(lower, upper, floor)
     }
 
-    /// Actions: sets of levels (bit masks, see [`crate::transition::levels`]) the mission
-    /// switches between with smooth transitions over `duration` seconds. Without actions
-    /// every level is always active; with them, unless [`Self::set_action`] chose one, the
-    /// first is fully active from the first step (no fade-in: it holds the safety tasks).
-    pub fn set_actions(&mut self, members: [u64; MAX_ACTIONS], duration: T) -> Result<()> {
+    /// Actions: one to [`MAX_ACTIONS`] sets of levels (bit masks, see
+    /// [`crate::transition::levels`]) the mission switches between with smooth transitions
+    /// over `duration` seconds. Without actions every level is always active. The levels of
+    /// every action (no action names them or, with two actions or more, every one does) are
+    /// the safety levels: never faded. Unless [`Self::set_action`] chose one, the first
+    /// action is fully active from the first step; [`Self::set_action`] fades its own levels
+    /// in.
+    pub fn set_actions(&mut self, members: &[u64], duration: T) -> Result<()> {
         self.actions = Some(Actions::new(members, duration)?);
         Ok(())
     }
 
-    /// Switches to action `action` at time `now`.
+    /// Switches to action `action` at time `now`: the levels entering it fade in, those
+    /// leaving it fade out, the safety levels stay at 1 (the first switch fades in the
+    /// action's own levels only).
     pub fn set_action(&mut self, action: usize, now: T) -> Result<()> {
         match self.actions.as_mut() {
             Some(a) => a.set(action, now, true),

@@ -185,7 +185,7 @@ pub trait AnyController: Send + Sync {
         y: &mut [f64],
     ) -> Result<StepInfo, AnyError>;
     /// Switches to action `action` (the stack's order) at time `now`: its levels fade in,
-    /// the others out (the first switch fades every level of the action in).
+    /// the others out, the safety levels (those of every action) stay at 1.
     fn set_action(&mut self, action: usize, now: f64) -> Result<(), AnyError>;
     /// The number of tasks.
     fn task_count(&self) -> usize;

@@ -2,6 +2,12 @@
 //! entering the new action fades in and a level leaving it fades out, by a time ramp that
 //! multiplies the level's activation (an increasing or decreasing raised-cosine bell over
 //! the transition time; 0.5 s in the authors' code).
+//!
+//! The levels that belong to every action, the safety ones (joint limits, manipulability,
+//! ...), are never faded: not at a switch, and not when the first action starts, so the
+//! priority among them is strict from the first step. They are the levels no action names
+//! and, with two actions or more, those every action names. Only an action's own levels fade
+//! in when it starts.
 
 use crate::activation::{decreasing_bell, increasing_bell};
 use crate::error::{Error, Result, finite_param};
@@ -59,10 +65,12 @@ pub const fn levels(list: &[usize]) -> u64 {
     mask
 }
 
-/// `A` actions over up to 64 levels, the current one and the transition in progress.
+/// Up to `A` actions over up to 64 levels, the current one and the transition in progress.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Actions<T, const A: usize> {
     members: [u64; A],
+    count: usize,
+    safety: u64,
     previous: Option<usize>,
     current: Option<usize>,
     switched_at: T,
@@ -71,12 +79,26 @@ pub struct Actions<T, const A: usize> {
 }
 
 impl<T: Real, const A: usize> Actions<T, A> {
-    /// Actions given as level masks (see [`levels`]), switching over `duration > 0` seconds.
-    /// No action is current until [`set`](Self::set).
-    pub fn new(members: [u64; A], duration: T) -> Result<Self> {
+    /// Actions given as level masks (see [`levels`]; one to `A` of them), switching over
+    /// `duration > 0` seconds. No action is current until [`set`](Self::set).
+    pub fn new(members: &[u64], duration: T) -> Result<Self> {
         let duration = duration_param(duration)?;
+        if members.is_empty() || members.len() > A {
+            return Err(Error::InvalidParameter {
+                name: "actions",
+                value: members.len() as f64,
+                expected: "between one action and the capacity",
+            });
+        }
+        let mut all = [0u64; A];
+        all[..members.len()].copy_from_slice(members);
+        let named = members.iter().fold(0, |m, a| m | a);
+        let everywhere = members.iter().fold(u64::MAX, |m, a| m & a);
+        let safety = !named | if members.len() > 1 { everywhere } else { 0 };
         Ok(Self {
-            members,
+            members: all,
+            count: members.len(),
+            safety,
             previous: None,
             current: None,
             switched_at: T::zero(),
@@ -87,7 +109,7 @@ impl<T: Real, const A: usize> Actions<T, A> {
 
     /// Switches to `action` at time `now`; with `smooth` false, levels jump to 0 or 1.
     pub fn set(&mut self, action: usize, now: T, smooth: bool) -> Result<()> {
-        if action >= A {
+        if action >= self.count {
             return Err(Error::InvalidParameter {
                 name: "action",
                 value: action as f64,
@@ -107,8 +129,15 @@ impl<T: Real, const A: usize> Actions<T, A> {
         self.current
     }
 
+    /// The levels of every action (a bit mask): never faded.
+    pub fn safety(&self) -> u64 {
+        self.safety
+    }
+
+    /// Whether `level` is active in `action` (before the first action: the safety levels).
     fn contains(&self, action: Option<usize>, level: usize) -> bool {
-        action.is_some_and(|a| self.members[a] & (1 << level) != 0)
+        let mask = action.map_or(0, |a| self.members[a]) | self.safety;
+        mask & (1 << level) != 0
     }
 
     /// The ramp multiplying level `level`'s activation at time `now`.
@@ -141,17 +170,47 @@ mod tests {
 
     #[test]
     fn levels_fade_in_and_out() {
-        let mut acts = Actions::<f64, 2>::new([levels(&[0, 1]), levels(&[1, 2])], 0.5).unwrap();
+        // level 3 is in no action, level 1 in both: safety levels, never faded
+        let mut acts = Actions::<f64, 4>::new(&[levels(&[0, 1]), levels(&[1, 2])], 0.5).unwrap();
+        assert_eq!(acts.safety() & 0b1111, 0b1010);
         acts.set(0, 0.0, true).unwrap();
         assert_eq!(acts.ramp(0, 0.0).unwrap(), 0.0);
+        assert!((acts.ramp(0, 0.25).unwrap() - 0.5).abs() < 1e-12);
         assert_eq!(acts.ramp(0, 0.6).unwrap(), 1.0);
+        assert_eq!(acts.ramp(2, 0.25).unwrap(), 0.0);
+        for level in [1, 3] {
+            assert_eq!(acts.ramp(level, 0.0).unwrap(), 1.0, "level {level}");
+        }
         acts.set(1, 1.0, true).unwrap();
         assert_eq!(acts.ramp(1, 1.1).unwrap(), 1.0); // in both
         assert!((acts.ramp(0, 1.25).unwrap() - 0.5).abs() < 1e-12); // leaving
         assert!((acts.ramp(2, 1.25).unwrap() - 0.5).abs() < 1e-12); // entering
         assert_eq!(acts.ramp(0, 2.0).unwrap(), 0.0);
-        assert_eq!(acts.ramp(3, 2.0).unwrap(), 0.0);
+        assert_eq!(acts.ramp(3, 1.25).unwrap(), 1.0);
+        // two actions defined: a third is no action, whatever the capacity
         assert!(acts.set(2, 0.0, true).is_err());
         assert!(acts.ramp(0, f64::NAN).is_err());
+        assert!(acts.ramp(64, 0.0).is_err());
+    }
+
+    #[test]
+    fn a_single_action_fades_its_own_levels_in_and_none_other() {
+        let mut acts = Actions::<f64, 8>::new(&[levels(&[2])], 2.0).unwrap();
+        acts.set(0, 1.0, true).unwrap();
+        assert!((acts.ramp(2, 2.0).unwrap() - 0.5).abs() < 1e-12);
+        for level in [0, 1, 3] {
+            assert_eq!(acts.ramp(level, 1.0).unwrap(), 1.0, "level {level}");
+        }
+        // chosen without a transition: on at once
+        acts.set(0, 5.0, false).unwrap();
+        assert_eq!(acts.ramp(2, 5.0).unwrap(), 1.0);
+    }
+
+    #[test]
+    fn action_counts_outside_one_to_the_capacity_are_errors() {
+        assert!(Actions::<f64, 2>::new(&[], 1.0).is_err());
+        assert!(Actions::<f64, 2>::new(&[1, 2, 4], 1.0).is_err());
+        assert!(Actions::<f64, 2>::new(&[1], 0.0).is_err());
+        assert!(Actions::<f64, 2>::new(&[1], f64::NAN).is_err());
     }
 }
