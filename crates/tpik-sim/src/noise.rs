@@ -43,3 +43,42 @@ impl Noise {
         )
     }
 }
+
+/// Three independent first-order Gauss-Markov (Ornstein-Uhlenbeck) processes, one per axis:
+/// `dx = −x/τ dt + σ √(2/τ) dW`, of stationary standard deviation `σ` and autocorrelation
+/// `e^(−|lag|/τ)`. Stepped by its exact discretization, so any step length gives the same
+/// statistics; it starts from its stationary distribution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaussMarkov {
+    sigma: nalgebra::Vector3<f64>,
+    time_constant: nalgebra::Vector3<f64>,
+    value: nalgebra::Vector3<f64>,
+}
+
+impl GaussMarkov {
+    /// Per axis: stationary standard deviation `sigma` and correlation time `time_constant`
+    /// (> 0); its first value is drawn from `noise`.
+    pub fn new(sigma: [f64; 3], time_constant: [f64; 3], noise: &mut Noise) -> Self {
+        let sigma = nalgebra::Vector3::from(sigma);
+        let value = sigma.map(|s| noise.gaussian(s));
+        Self {
+            sigma,
+            time_constant: nalgebra::Vector3::from(time_constant),
+            value,
+        }
+    }
+
+    /// Advances it by `dt` (s).
+    pub fn step(&mut self, dt: f64, noise: &mut Noise) {
+        for i in 0..3 {
+            let a = (-dt / self.time_constant[i]).exp();
+            let s = self.sigma[i] * (1.0 - a * a).sqrt();
+            self.value[i] = a * self.value[i] + noise.gaussian(s);
+        }
+    }
+
+    /// Its value now.
+    pub fn value(&self) -> nalgebra::Vector3<f64> {
+        self.value
+    }
+}

@@ -524,16 +524,26 @@ impl Scenario {
             return Err(bad("vision", "latency and noises must be finite and >= 0"));
         }
         let n = &self.navigation;
-        if ![
-            n.position_noise,
-            n.angle_noise,
-            n.velocity_noise,
-            n.rate_noise,
-        ]
-        .iter()
-        .all(|x| nonneg(*x))
+        if !n
+            .position_error
+            .iter()
+            .chain(&n.attitude_error)
+            .chain(&[n.velocity_error, n.rate_noise])
+            .all(|x| nonneg(*x))
         {
-            return Err(bad("navigation", "noises must be finite and >= 0"));
+            return Err(bad(
+                "navigation",
+                "errors and noises must be finite and >= 0",
+            ));
+        }
+        if !n
+            .position_time_constant
+            .iter()
+            .chain(&n.attitude_time_constant)
+            .chain(&[n.velocity_time_constant])
+            .all(|x| positive(*x))
+        {
+            return Err(bad("navigation", "time constants must be finite and > 0"));
         }
         if !(positive(self.encoders.counts_per_turn) && nonneg(self.encoders.velocity_filter)) {
             return Err(bad("encoders", "counts_per_turn > 0, velocity_filter >= 0"));

@@ -1,13 +1,54 @@
 //! What the controllers see: the object's pose from a stereo camera ("vision") at a low rate,
-//! with noise and latency; the vehicle's navigation (pose and body velocity) with noise; the
-//! joint encoders (quantized positions, velocities from their differences). The kinematic
-//! and dynamic control layers read only these.
+//! with noise and latency; the vehicle's navigation (pose and body velocity, the output of
+//! its navigation filter); the joint encoders (quantized positions, velocities from their
+//! differences). The kinematic and dynamic control layers read only these.
+//!
+//! # The navigation
+//!
+//! A real I-AUV's controllers read a navigation filter, not raw sensors: the Girona 500
+//! (Ribas et al., "Girona 500 AUV: From Survey to Intervention", IEEE/ASME Trans.
+//! Mechatronics 17(1), 2012) carries a DVL, an AHRS, a pressure sensor and a USBL, which its
+//! COLA2 navigator fuses in an EKF: position and velocity estimated, the attitude and
+//! angular velocity taken from the AHRS. Its output is smooth, with errors that drift slowly,
+//! at the AHRS's rate. [`Navigation`] models that output: the true pose and velocity plus
+//! errors of the filter's spectrum, each a first-order Gauss-Markov process (exact
+//! discretization, [`GaussMarkov`]) of stationary standard deviation `σ` and correlation
+//! time `τ`; the gyros' noise is white.
+//!
+//! The defaults ([`NavigationConfig::default`]) follow from the sensors. A filter fusing a
+//! random walk of intensity `D` (m²/s: dead reckoning on a velocity sensor of white noise
+//! `σ_v` at `f_v` Hz, `D = σ_v² / f_v`) with position fixes of noise `σ_m` at `f_m` Hz
+//! (`R = σ_m² / f_m`, m² s) has, in steady state, an error that is exactly a first-order
+//! Gauss-Markov process: `σ = (D R)^¼`, `τ = √(R / D)` (the continuous Kalman filter: gain
+//! `K = √(D / R) = 1 / τ`, variance `√(D R)`).
+//!
+//! - Position, horizontal: DVL velocity 3 mm/s per ping at 5 Hz (Teledyne RDI ExplorerDVL,
+//!   the Girona 500's: a few mm/s at hovering speeds) and USBL fixes of 0.1 m at 1 Hz
+//!   (Evologics S2CR USBL: 0.1° bearing, cm in range, decimetres at tens of metres):
+//!   `σ = 11.6 mm`, `τ = 74.5 s`.
+//! - Depth: the same DVL and a pressure sensor of 2 cm at 10 Hz (Valeport, 0.01 % of full
+//!   scale): `σ = 2.9 mm`, `τ = 4.7 s`.
+//! - Linear velocity: the DVL with the IMU's accelerations between its pings (accelerometer
+//!   noise 60 µg/√Hz, Xsens MTi-300; the filter is taken to estimate the accelerometers'
+//!   bias, gravity leaking through the tilt error included): `D = (60 µg)²`,
+//!   `σ = 0.89 mm/s`, `τ = 2.3 s`. (A filter with a constant-velocity model, as COLA2's,
+//!   holds its velocity between pings instead: steps at 5 Hz.)
+//! - Attitude, the AHRS's own output (Xsens MTi-300: roll and pitch 0.2°, heading 1° RMS;
+//!   gyro noise density `N = 0.01 °/s/√Hz`): `σ` those accuracies, about the world's x and y
+//!   (tilt) and z (heading); `τ = 2σ²/N²`, so that over short times the error diffuses as
+//!   the gyros' angle random walk does (800 s in tilt, 20 000 s in heading).
+//! - Angular velocity: the gyros, white, `N √(f/2)` per sample at `f` = 100 Hz: 1.23 mrad/s.
+//!
+//! Not modelled: the USBL's and pressure sensor's correction steps (the Kalman gain times the
+//! innovation: `σ_m Δt / τ` per fix, about 1.3 mm and 0.4 mm), constant biases (a DVL's
+//! long-term bias, a heading offset: they move the whole estimate, which the vision seen
+//! through the same estimate cancels), the USBL's latency.
 
 use std::collections::VecDeque;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector6};
 
-use crate::noise::Noise;
+use crate::noise::{GaussMarkov, Noise};
 
 /// The stereo camera's detection of the object.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
@@ -38,31 +79,46 @@ impl Default for VisionConfig {
     }
 }
 
-/// The vehicle's navigation (USBL/DVL/IMU fusion): pose and body velocity.
+/// The vehicle's navigation: the output of its navigation filter, as an error model (see the
+/// module's documentation for the model and where its defaults come from).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NavigationConfig {
-    /// Estimates per second.
+    /// Estimates per second (the filter publishes at its AHRS's rate).
     pub rate: f64,
-    /// Standard deviation of the position error, per axis (m).
-    pub position_noise: f64,
-    /// Standard deviation of the attitude error, per axis (rad).
-    pub angle_noise: f64,
-    /// Standard deviation of the linear velocity error, per axis (m/s).
-    pub velocity_noise: f64,
-    /// Standard deviation of the angular velocity error, per axis (rad/s).
+    /// Stationary standard deviation of the position error along the world's x, y, z (m).
+    pub position_error: [f64; 3],
+    /// Correlation time of the position error, per world axis (s).
+    pub position_time_constant: [f64; 3],
+    /// Stationary standard deviation of the attitude error, a rotation about the world's x,
+    /// y (tilt) and z (heading) axes (rad).
+    pub attitude_error: [f64; 3],
+    /// Correlation time of the attitude error, per world axis (s).
+    pub attitude_time_constant: [f64; 3],
+    /// Stationary standard deviation of the linear velocity error, per vehicle axis (m/s).
+    pub velocity_error: f64,
+    /// Correlation time of the linear velocity error (s).
+    pub velocity_time_constant: f64,
+    /// Standard deviation of the angular velocity's white noise, per axis and estimate
+    /// (rad/s): the AHRS's gyros.
     pub rate_noise: f64,
 }
 
 impl Default for NavigationConfig {
-    /// 50 Hz; 2 mm, 0.002 rad, 5 mm/s, 0.002 rad/s.
+    /// A Girona 500-like navigation (module documentation): 100 Hz; position 11.6 mm
+    /// horizontally with 74.5 s correlation, 2.9 mm in depth with 4.7 s; attitude 0.2° in
+    /// tilt (800 s) and 1° in heading (20 000 s); velocity 0.89 mm/s (2.3 s); gyros 1.23
+    /// mrad/s white.
     fn default() -> Self {
         Self {
-            rate: 50.0,
-            position_noise: 0.002,
-            angle_noise: 0.002,
-            velocity_noise: 0.005,
-            rate_noise: 0.002,
+            rate: 100.0,
+            position_error: [0.0116, 0.0116, 0.0029],
+            position_time_constant: [74.5, 74.5, 4.7],
+            attitude_error: [0.00349, 0.00349, 0.01745],
+            attitude_time_constant: [800.0, 800.0, 20_000.0],
+            velocity_error: 0.00089,
+            velocity_time_constant: 2.3,
+            rate_noise: 0.00123,
         }
     }
 }
@@ -101,7 +157,9 @@ fn perturbed(p: &Isometry3<f64>, noise: &mut Noise, position: f64, angle: f64) -
 pub struct Vision {
     config: VisionConfig,
     noise: Noise,
-    next: f64,
+    /// Images taken so far (the next is due at `taken / rate`: counted, not summed, so
+    /// that no rounding accumulates over a long run).
+    taken: u64,
     /// Images taken: (when ready, when taken, the pose seen).
     queue: VecDeque<(f64, f64, Isometry3<f64>)>,
     /// The latest estimate and when its image was taken.
@@ -115,7 +173,7 @@ impl Vision {
         Self {
             config,
             noise,
-            next: 0.0,
+            taken: 0,
             queue: VecDeque::new(),
             estimate: None,
             updates: 0,
@@ -132,7 +190,7 @@ impl Vision {
         object: &Isometry3<f64>,
         camera_estimate: &Isometry3<f64>,
     ) -> bool {
-        if t + 1e-9 >= self.next {
+        if t + 1e-9 >= self.taken as f64 / self.config.rate {
             let seen = perturbed(
                 &(camera.inverse() * object),
                 &mut self.noise,
@@ -141,7 +199,7 @@ impl Vision {
             );
             self.queue
                 .push_back((t + self.config.latency, t, camera_estimate * seen));
-            self.next += 1.0 / self.config.rate;
+            self.taken += 1;
         }
         let mut changed = false;
         while let Some(&(ready, taken, pose)) = self.queue.front() {
@@ -172,23 +230,47 @@ impl Vision {
     }
 }
 
-/// The navigation: the vehicle's pose and body velocity with noise, at its rate.
+/// The navigation: the vehicle's pose and body velocity as its navigation filter estimates
+/// them, at the filter's rate: the true values with slowly varying errors (first-order
+/// Gauss-Markov processes: position in the world, attitude about the world's axes, linear
+/// velocity in the vehicle's frame) and the gyros' white noise on the angular velocity.
 #[derive(Clone, Debug)]
 pub struct Navigation {
     config: NavigationConfig,
     noise: Noise,
-    next: f64,
+    /// Reports so far (the next is due at `reports / rate`: counted, not summed).
+    reports: u64,
+    /// When it last reported (the errors are advanced by the time since).
+    last: Option<f64>,
+    position_error: GaussMarkov,
+    attitude_error: GaussMarkov,
+    velocity_error: GaussMarkov,
     pose: Isometry3<f64>,
     velocity: Vector6<f64>,
 }
 
 impl Navigation {
-    /// A navigation that first reports at time 0.
-    pub fn new(config: NavigationConfig, noise: Noise) -> Self {
+    /// A navigation that first reports at time 0; its errors start from their stationary
+    /// distributions.
+    pub fn new(config: NavigationConfig, mut noise: Noise) -> Self {
+        let c = &config;
+        let position_error =
+            GaussMarkov::new(c.position_error, c.position_time_constant, &mut noise);
+        let attitude_error =
+            GaussMarkov::new(c.attitude_error, c.attitude_time_constant, &mut noise);
+        let velocity_error = GaussMarkov::new(
+            [c.velocity_error; 3],
+            [c.velocity_time_constant; 3],
+            &mut noise,
+        );
         Self {
             config,
             noise,
-            next: 0.0,
+            reports: 0,
+            last: None,
+            position_error,
+            attitude_error,
+            velocity_error,
             pose: Isometry3::identity(),
             velocity: Vector6::zeros(),
         }
@@ -196,14 +278,25 @@ impl Navigation {
 
     /// At time `t`, from the true pose and body velocity; returns whether it reported.
     pub fn update(&mut self, t: f64, pose: &Isometry3<f64>, velocity: &Vector6<f64>) -> bool {
-        if t + 1e-9 < self.next {
+        if t + 1e-9 < self.reports as f64 / self.config.rate {
             return false;
         }
-        self.next += 1.0 / self.config.rate;
-        let c = &self.config;
-        self.pose = perturbed(pose, &mut self.noise, c.position_noise, c.angle_noise);
-        let dv = self.noise.vector3(c.velocity_noise);
-        let dw = self.noise.vector3(c.rate_noise);
+        self.reports += 1;
+        if let Some(last) = self.last {
+            let dt = t - last;
+            self.position_error.step(dt, &mut self.noise);
+            self.attitude_error.step(dt, &mut self.noise);
+            self.velocity_error.step(dt, &mut self.noise);
+        }
+        self.last = Some(t);
+        let dp = self.position_error.value();
+        let dr = UnitQuaternion::from_scaled_axis(self.attitude_error.value());
+        self.pose = Isometry3::from_parts(
+            Translation3::from(pose.translation.vector + dp),
+            dr * pose.rotation,
+        );
+        let dv = self.velocity_error.value();
+        let dw = self.noise.vector3(self.config.rate_noise);
         self.velocity = velocity + Vector6::new(dv.x, dv.y, dv.z, dw.x, dw.y, dw.z);
         true
     }
