@@ -188,10 +188,14 @@ fn summary(run: &Run, scenario: &Scenario) {
         }
         (None, _) => println!("min manipulability μ:       the stack has no manipulability task"),
     }
+    let steps = plots::qdot_steps(run);
     println!(
-        "max step in q̇ reference:    {:.4} rad/s ({:.4} rad/s between steps without a vision update)",
-        s.max_qdot_step,
-        plots::max_step_between_vision_updates(run)
+        "max step in q̇ reference:    {:.4} rad/s ({:.4} rad/s at vision updates, {:.4} rad/s between them)",
+        s.max_qdot_step, steps.max_at_vision, steps.max_between
+    );
+    println!(
+        "RMS step in q̇ reference:    {:.4} rad/s between vision updates ({:.4} rad/s at them)",
+        steps.rms_between, steps.rms_at_vision
     );
     println!(
         "end-effector error:         final {:.4} m, RMS {:.4} m (after t = {} s)",
@@ -391,18 +395,11 @@ mod kinematic_job {
             .iter()
             .map(|s| s.manipulability)
             .fold(f64::INFINITY, f64::min);
-        let max_step = run
-            .samples
-            .windows(2)
-            .filter(|w| !w[1].vision_update)
-            .map(|w| {
-                w[0].y[..7]
-                    .iter()
-                    .zip(&w[1].y[..7])
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max);
+        let steps = tpik::plots::Steps::of(
+            run.samples
+                .iter()
+                .map(|s| (s.vision_update, &s.y[..tpik::kinematic::DOF - 6])),
+        );
         println!();
         match (run.grasped_at, run.samples.last()) {
             (Some(t), _) => {
@@ -419,7 +416,12 @@ mod kinematic_job {
         println!("smallest joint-limit margin: {margin:.3} rad");
         println!("smallest manipulability: {min_mu:.4}");
         println!(
-            "largest step in a q̇ component between steps without a vision update: {max_step:.4} rad/s"
+            "largest step in a q̇ component: {:.4} rad/s at vision updates, {:.4} rad/s between them",
+            steps.max_at_vision, steps.max_between
+        );
+        println!(
+            "RMS step in q̇: {:.4} rad/s between vision updates ({:.4} rad/s at them)",
+            steps.rms_between, steps.rms_at_vision
         );
     }
 

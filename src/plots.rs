@@ -109,16 +109,77 @@ pub fn write_all(run: &Run, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
 /// The largest step of a joint velocity reference component between consecutive samples
 /// with no new vision estimate between them (rad/s; 0 with fewer than two samples).
 pub fn max_step_between_vision_updates(run: &Run) -> f64 {
-    run.samples
-        .windows(2)
-        .filter(|w| !w[1].vision_update)
-        .flat_map(|w| {
-            w[0].qdot_reference
-                .iter()
-                .zip(&w[1].qdot_reference)
-                .map(|(a, b)| (a - b).abs())
-        })
-        .fold(0.0, f64::max)
+    qdot_steps(run).max_between
+}
+
+/// How the joint velocity reference steps from one controller sample to the next: at the
+/// samples that bring a new vision estimate, and between them (rad/s, every component of
+/// every step; zeros where there are none).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Steps {
+    /// Steps into a sample with a new vision estimate: their number, ...
+    pub at_vision: usize,
+    /// ... their largest component ...
+    pub max_at_vision: f64,
+    /// ... and their RMS over steps and components.
+    pub rms_at_vision: f64,
+    /// Steps into a sample without one: their number, ...
+    pub between: usize,
+    /// ... their largest component ...
+    pub max_between: f64,
+    /// ... and their RMS over steps and components.
+    pub rms_between: f64,
+}
+
+impl Steps {
+    /// From the samples in order: whether each brought a new vision estimate, and its joint
+    /// velocity reference.
+    pub fn of<'a>(samples: impl IntoIterator<Item = (bool, &'a [f64])>) -> Self {
+        let mut steps = Self::default();
+        let (mut sum_at, mut sum_between) = (0.0, 0.0);
+        let (mut n_at, mut n_between) = (0usize, 0usize);
+        let mut previous: Option<&[f64]> = None;
+        for (vision, qdot) in samples {
+            if let Some(p) = previous {
+                let (max, sum, n, count) = if vision {
+                    (
+                        &mut steps.max_at_vision,
+                        &mut sum_at,
+                        &mut n_at,
+                        &mut steps.at_vision,
+                    )
+                } else {
+                    (
+                        &mut steps.max_between,
+                        &mut sum_between,
+                        &mut n_between,
+                        &mut steps.between,
+                    )
+                };
+                *count += 1;
+                for (a, b) in qdot.iter().zip(p) {
+                    let d = a - b;
+                    *max = max.max(d.abs());
+                    *sum += d * d;
+                    *n += 1;
+                }
+            }
+            previous = Some(qdot);
+        }
+        let rms = |sum: f64, n: usize| if n > 0 { (sum / n as f64).sqrt() } else { 0.0 };
+        steps.rms_at_vision = rms(sum_at, n_at);
+        steps.rms_between = rms(sum_between, n_between);
+        steps
+    }
+}
+
+/// The steps of a simulated run's joint velocity reference ([`Steps`]).
+pub fn qdot_steps(run: &Run) -> Steps {
+    Steps::of(
+        run.samples
+            .iter()
+            .map(|s| (s.vision_update, s.qdot_reference.as_slice())),
+    )
 }
 
 /// Fig. 3: every task's activation over time, one line per task.
