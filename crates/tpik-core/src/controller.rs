@@ -9,7 +9,7 @@
 
 use nalgebra::{Isometry3, SVector, Vector6};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_pose};
 use crate::hierarchy::{LevelReport, LevelRows, Params, Solver};
 use crate::model::{Kinematics, Model};
 use crate::scalar::Real;
@@ -255,23 +255,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
     pub fn step(&mut self, input: &Input<'_, T>) -> Result<&Output<T, N>> {
         self.kinematics
             .update(&self.model, input.q, &input.vehicle)?;
-        for (k, v) in input
-            .object
-            .translation
-            .vector
-            .iter()
-            .chain(input.object.rotation.coords.iter())
-            .enumerate()
-        {
-            if !v.finite() {
-                return Err(Error::NonFinite {
-                    level: None,
-                    input: crate::error::Input::Value,
-                    row: k,
-                    col: 0,
-                });
-            }
-        }
+        check_pose("object", &input.object)?;
         let ctx = Context {
             model: &self.model,
             kinematics: &self.kinematics,
@@ -282,7 +266,19 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
         }
         for (i, entry) in self.tasks.iter().enumerate().take(self.task_count) {
             if let Some((task, level)) = entry {
-                self.states[i] = task.write(&ctx, &mut self.rows[*level])?;
+                self.states[i] = task
+                    .write(&ctx, &mut self.rows[*level])
+                    .map_err(|e| match e {
+                        Error::TaskOutput {
+                            input, row, col, ..
+                        } => Error::TaskOutput {
+                            task: Some(i),
+                            input,
+                            row,
+                            col,
+                        },
+                        other => other,
+                    })?;
             }
         }
         let v0 = N - 6;

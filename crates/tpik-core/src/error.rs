@@ -103,6 +103,19 @@ pub enum Error {
         /// The solver's capacity.
         capacity: usize,
     },
+    /// A task's output came out NaN or infinite (or an activation outside `[0, 1]`): the
+    /// state or the task's parameters are beyond what its arithmetic represents.
+    TaskOutput {
+        /// The task (its index in the controller), when a controller ran it.
+        task: Option<usize>,
+        /// What came out wrong: a Jacobian entry, an activation, a reference, or (`Value`)
+        /// the task's variable.
+        input: Input,
+        /// The task's row.
+        row: usize,
+        /// The column of a Jacobian entry (0 otherwise).
+        col: usize,
+    },
 }
 
 impl fmt::Display for Error {
@@ -156,6 +169,22 @@ impl fmt::Display for Error {
                 f,
                 "more levels than the solver's capacity of {capacity}; raise its `L` parameter"
             ),
+            Error::TaskOutput {
+                task,
+                input,
+                row,
+                col,
+            } => {
+                if let Some(t) = task {
+                    write!(f, "task {t}: ")?;
+                }
+                write!(
+                    f,
+                    "its {}[{row}, {col}] came out NaN, infinite or out of range: the state or \
+                     the task's parameters are beyond what it can compute with",
+                    input.name()
+                )
+            }
         }
     }
 }
@@ -180,4 +209,30 @@ pub(crate) fn finite_param<T: crate::Real>(
             expected,
         })
     }
+}
+
+/// Checks that `pose` is finite with a unit rotation (`|q|²` within 1e-4 of 1: rounding, not
+/// a zero or garbage quaternion), or the error of an invalid parameter `name`.
+pub(crate) fn check_pose<T: crate::Real>(
+    name: &'static str,
+    pose: &nalgebra::Isometry3<T>,
+) -> Result<()> {
+    let finite = pose.translation.vector.iter().all(|v| v.finite())
+        && pose.rotation.coords.iter().all(|v| v.finite());
+    if !finite {
+        return Err(Error::InvalidParameter {
+            name,
+            value: f64::NAN,
+            expected: "a finite pose",
+        });
+    }
+    let n = pose.rotation.coords.norm_squared();
+    if !((n - T::one()).abs() <= T::lit(1e-4)) {
+        return Err(Error::InvalidParameter {
+            name,
+            value: n.to_f64(),
+            expected: "a unit rotation quaternion (its squared norm is the value given)",
+        });
+    }
+    Ok(())
 }

@@ -3,7 +3,7 @@
 use nalgebra::{Isometry3, Matrix3, SMatrix, Translation3, UnitQuaternion, Vector3};
 
 use super::{Joint, Model};
-use crate::error::{Error, Input, Result};
+use crate::error::{Error, Input, Result, check_pose};
 use crate::scalar::Real;
 
 /// The skew-symmetric matrix of `v`: `[v]× w = v × w`.
@@ -70,15 +70,7 @@ impl<T: Real, const N: usize, const F: usize> Kinematics<T, N, F> {
                 });
             }
         }
-        let vehicle_finite = vehicle.translation.vector.iter().all(|v| v.finite())
-            && vehicle.rotation.coords.iter().all(|v| v.finite());
-        if !vehicle_finite {
-            return Err(Error::InvalidParameter {
-                name: "vehicle",
-                value: f64::NAN,
-                expected: "a finite vehicle pose",
-            });
-        }
+        check_pose("vehicle", vehicle)?;
         self.q[..N - 6].copy_from_slice(q);
         self.count = model.frame_count;
         self.poses[0] = *vehicle;
@@ -96,6 +88,18 @@ impl<T: Real, const N: usize, const F: usize> Kinematics<T, N, F> {
                 ),
             };
             self.poses[f] = self.poses[frame.parent] * frame.origin * motion;
+        }
+        // positions near the scalar's range overflow as the chain adds its offsets
+        for (f, p) in self.poses[..model.frame_count].iter().enumerate() {
+            if !p.translation.vector.iter().all(|v| v.finite()) {
+                self.count = 0;
+                return Err(Error::InvalidParameter {
+                    name: "vehicle",
+                    value: f as f64,
+                    expected: "a position whose frames stay within the scalar's range \
+                               (the value is the first frame that overflowed)",
+                });
+            }
         }
         Ok(())
     }

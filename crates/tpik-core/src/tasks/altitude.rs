@@ -43,7 +43,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for Altitude<T> {
         false
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let h =
             ctx.kinematics.pose(self.frame).translation.vector.z - ctx.object.translation.vector.z;
         let sign = if h >= T::zero() { T::one() } else { -T::one() };

@@ -62,7 +62,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for AnyTask<T, N> {
         each!(self, t => Task::<T, N, F>::is_equality(t))
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
-        each!(self, t => t.write(ctx, out))
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
+        each!(self, t => t.write_rows(ctx, out))
     }
 }

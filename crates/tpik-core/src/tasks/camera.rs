@@ -44,7 +44,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for CameraCentering<
         false
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let pose = ctx.kinematics.pose(self.camera);
         let a = pose.rotation * nalgebra::Vector3::z();
         let d = ctx.object.translation.vector - pose.translation.vector;

@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Vector3};
 
 use super::{Context, Rows, Task, TaskState, frame, gain, row};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_pose};
 use crate::model::Model;
 use crate::scalar::Real;
 
@@ -41,15 +41,7 @@ impl<T: Real> Closure<T> {
                 expected: "a frame other than a",
             });
         }
-        let finite = relative.translation.vector.iter().all(|v| v.finite())
-            && relative.rotation.coords.iter().all(|v| v.finite());
-        if !finite {
-            return Err(Error::InvalidParameter {
-                name: "relative",
-                value: f64::NAN,
-                expected: "a finite pose",
-            });
-        }
+        check_pose("relative", &relative)?;
         Ok(Self {
             a,
             b,
@@ -58,9 +50,11 @@ impl<T: Real> Closure<T> {
         })
     }
 
-    /// Changes the held relative pose (a new grasp).
-    pub fn set_relative(&mut self, relative: Isometry3<T>) {
+    /// Changes the held relative pose (a new grasp; a finite pose with a unit rotation).
+    pub fn set_relative(&mut self, relative: Isometry3<T>) -> Result<()> {
+        check_pose("relative", &relative)?;
         self.relative = relative;
+        Ok(())
     }
 
     /// The relative pose held.
@@ -78,7 +72,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for Closure<T> {
         true
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let pa = ctx.kinematics.pose(self.a);
         let pb = ctx.kinematics.pose(self.b);
         let target = pa * self.relative;

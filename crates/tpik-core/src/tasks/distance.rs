@@ -43,7 +43,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for HorizontalDistan
         false
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let p = ctx.kinematics.pose(self.frame).translation.vector;
         let o = ctx.object.translation.vector;
         let d = Vector3::new(o.x - p.x, o.y - p.y, T::zero());

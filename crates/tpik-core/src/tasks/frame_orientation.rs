@@ -1,6 +1,6 @@
 //! Orientation of a frame, `‖ϑ‖ = 0` (eq. 5): three equality rows.
 
-use super::{Context, Goal, Rows, Task, TaskState, clamp_norm, frame, gain, row, speed};
+use super::{Context, Goal, Rows, Task, TaskState, checked, clamp_norm, frame, gain, row, speed};
 use crate::error::Result;
 use crate::model::Model;
 use crate::scalar::Real;
@@ -28,15 +28,16 @@ impl<T: Real> FrameOrientation<T> {
     ) -> Result<Self> {
         Ok(Self {
             frame: frame(model, frame_)?,
-            goal,
+            goal: checked(goal)?,
             gain: gain(gain_)?,
             max_speed: speed(max_speed)?,
         })
     }
 
-    /// Changes the goal.
-    pub fn set_goal(&mut self, goal: Goal<T>) {
-        self.goal = goal;
+    /// Changes the goal (a finite pose with a unit rotation).
+    pub fn set_goal(&mut self, goal: Goal<T>) -> Result<()> {
+        self.goal = checked(goal)?;
+        Ok(())
     }
 }
 
@@ -49,7 +50,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for FrameOrientation
         true
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let goal = self.goal.resolve(ctx.object);
         let current = ctx.kinematics.pose(self.frame).rotation;
         let theta = (goal.rotation * current.inverse()).scaled_axis();

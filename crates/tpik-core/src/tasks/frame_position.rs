@@ -1,7 +1,7 @@
 //! Position of a frame, `‖r‖ = 0` (eq. 5 for the end-effector; the vehicle's position with
 //! frame 0): three equality rows.
 
-use super::{Context, Goal, Rows, Task, TaskState, clamp_norm, frame, gain, row, speed};
+use super::{Context, Goal, Rows, Task, TaskState, checked, clamp_norm, frame, gain, row, speed};
 use crate::error::Result;
 use crate::model::Model;
 use crate::scalar::Real;
@@ -27,15 +27,16 @@ impl<T: Real> FramePosition<T> {
     ) -> Result<Self> {
         Ok(Self {
             frame: frame(model, frame_)?,
-            goal,
+            goal: checked(goal)?,
             gain: gain(gain_)?,
             max_speed: speed(max_speed)?,
         })
     }
 
-    /// Changes the goal.
-    pub fn set_goal(&mut self, goal: Goal<T>) {
-        self.goal = goal;
+    /// Changes the goal (a finite pose with a unit rotation).
+    pub fn set_goal(&mut self, goal: Goal<T>) -> Result<()> {
+        self.goal = checked(goal)?;
+        Ok(())
     }
 }
 
@@ -48,7 +49,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for FramePosition<T>
         true
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let goal = self.goal.resolve(ctx.object);
         let r = goal.translation.vector - ctx.kinematics.pose(self.frame).translation.vector;
         let reference = clamp_norm(r * self.gain, self.max_speed);

@@ -34,7 +34,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for VehicleHeading<T
         true
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let x = ctx.kinematics.pose(0).rotation * Vector3::x();
         let yaw = x.y.atan2(x.x);
         let two_pi = T::two_pi();

@@ -47,7 +47,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for JointLimits<T, N
         false
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let q = ctx.kinematics.q();
         let mut state = TaskState {
             value: T::zero(),

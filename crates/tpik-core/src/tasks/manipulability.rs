@@ -47,7 +47,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for ManipulabilityTa
         false
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let m = ctx
             .kinematics
             .manipulability(ctx.model, self.frame, self.rows)?;

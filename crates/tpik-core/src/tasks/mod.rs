@@ -77,8 +77,63 @@ pub trait Task<T: Real, const N: usize, const F: usize> {
     fn rows(&self) -> usize;
     /// `true` for an equality objective (activation 1 on every row).
     fn is_equality(&self) -> bool;
-    /// Writes the task's rows for the current state.
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>>;
+    /// Writes the task's rows for the current state: what a task implements. Callers use
+    /// [`write`](Self::write), which checks them.
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>>;
+    /// Writes the task's rows for the current state, checked: a row with a NaN or infinite
+    /// entry, an activation outside `[0, 1]` or a non-finite variable (a state or parameters
+    /// beyond what the task's arithmetic represents, e.g. positions of 1e300 m) is an
+    /// [`Error::TaskOutput`], before the row reaches `out`.
+    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+        let mut checked = Checked { out, row: 0 };
+        let state = self.write_rows(ctx, &mut checked)?;
+        if !(state.value.finite() && state.activation >= T::zero() && state.activation <= T::one())
+        {
+            return Err(Error::TaskOutput {
+                task: None,
+                input: crate::error::Input::Value,
+                row: 0,
+                col: 0,
+            });
+        }
+        Ok(state)
+    }
+}
+
+/// Rows checked on their way to `out` (see [`Task::write`]).
+struct Checked<'a, T, const N: usize> {
+    out: &'a mut dyn Rows<T, N>,
+    row: usize,
+}
+
+impl<T: Real, const N: usize> Rows<T, N> for Checked<'_, T, N> {
+    fn push(&mut self, jacobian_row: &SVector<T, N>, activation: T, reference: T) -> Result<()> {
+        use crate::error::Input;
+        let row = self.row;
+        self.row += 1;
+        let bad = |input, col| {
+            Err(Error::TaskOutput {
+                task: None,
+                input,
+                row,
+                col,
+            })
+        };
+        if let Some(col) = jacobian_row.iter().position(|v| !v.finite()) {
+            return bad(Input::Jacobian, col);
+        }
+        if !(activation >= T::zero() && activation <= T::one()) {
+            return bad(Input::Activation, 0);
+        }
+        if !reference.finite() {
+            return bad(Input::Reference, 0);
+        }
+        self.out.push(jacobian_row, activation, reference)
+    }
 }
 
 /// A goal pose for a frame: fixed in the world, or relative to the object.
@@ -98,6 +153,13 @@ impl<T: Real> Goal<T> {
             Goal::Object(offset) => object * offset,
         }
     }
+}
+
+/// Checks a goal's pose (finite, a unit rotation) and returns the goal.
+pub(crate) fn checked<T: Real>(goal: Goal<T>) -> Result<Goal<T>> {
+    let (Goal::World(p) | Goal::Object(p)) = &goal;
+    crate::error::check_pose("goal", p)?;
+    Ok(goal)
 }
 
 /// Checks and returns a positive gain.

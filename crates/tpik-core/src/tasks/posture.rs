@@ -45,7 +45,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for ArmPosture<T, N>
         true
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let q = ctx.kinematics.q();
         let mut sq = T::zero();
         for j in 0..self.dof {

@@ -34,7 +34,11 @@ impl<T: Real, const N: usize, const F: usize> Task<T, N, F> for Tilt<T> {
         false
     }
 
-    fn write(&self, ctx: &Context<'_, T, N, F>, out: &mut dyn Rows<T, N>) -> Result<TaskState<T>> {
+    fn write_rows(
+        &self,
+        ctx: &Context<'_, T, N, F>,
+        out: &mut dyn Rows<T, N>,
+    ) -> Result<TaskState<T>> {
         let zv = ctx.kinematics.pose(0).rotation * Vector3::z();
         let cross = zv.cross(&Vector3::z());
         let sin = cross.norm();
