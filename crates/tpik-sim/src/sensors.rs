@@ -33,11 +33,16 @@
 //!   bias, gravity leaking through the tilt error included): `D = (60 µg)²`,
 //!   `σ = 0.89 mm/s`, `τ = 2.3 s`. (A filter with a constant-velocity model, as COLA2's,
 //!   holds its velocity between pings instead: steps at 5 Hz.)
-//! - Attitude, the AHRS's own output (Xsens MTi-300: roll and pitch 0.2°, heading 1° RMS;
-//!   gyro noise density `N = 0.01 °/s/√Hz`): `σ` those accuracies, about the world's x and y
-//!   (tilt) and z (heading); `τ = 2σ²/N²`, so that over short times the error diffuses as
-//!   the gyros' angle random walk does (800 s in tilt, 20 000 s in heading).
+//! - Attitude, the AHRS's own output (a MEMS AHRS, as the TRIDENT-era Girona 500's Tritech
+//!   iGC, which COLA2's drivers name; the numbers of an Xsens MTi-300: roll and pitch 0.2°,
+//!   heading 1° RMS, gyro noise density `N = 0.01 °/s/√Hz`): `σ` those accuracies, about the
+//!   world's x and y (tilt) and z (heading); `τ = 2σ²/N²`, so that over short times the
+//!   error diffuses as the gyros' angle random walk does (800 s in tilt, 20 000 s in
+//!   heading).
 //! - Angular velocity: the gyros, white, `N √(f/2)` per sample at `f` = 100 Hz: 1.23 mrad/s.
+//!   The arm-vehicle coordination passes it to the arm (a fine jitter in the joint velocity
+//!   reference, `tests/smoothness.rs`); a fibre-optic gyro (KVH 1750: 0.012 °/√h) is
+//!   `rate_noise = 2.5e-5`.
 //!
 //! Not modelled: the USBL's and pressure sensor's correction steps (the Kalman gain times the
 //! innovation: `σ_m Δt / τ` per fix, about 1.3 mm and 0.4 mm), constant biases (a DVL's
