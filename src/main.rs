@@ -56,6 +56,10 @@ struct Args {
         requires = "hil"
     )]
     hil_bind: std::net::SocketAddr,
+    /// Hardware in the loop: how long to wait for each answer of the loop (s) before the
+    /// run stops with an error.
+    #[arg(long, value_name = "SECONDS", default_value_t = 1.0, requires = "hil")]
+    hil_timeout: f64,
     /// Run the kinematic grasp instead (no dynamics) and print its activation table.
     #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set", "hil"])]
     kinematic: bool,
@@ -284,7 +288,16 @@ fn simulate(args: &Args) -> ExitCode {
         Err(e) => return error(&e),
     };
     if let Some(server) = args.hil {
-        match Remote::connect(args.hil_bind, server, Duration::from_secs(1)) {
+        let wait = match Duration::try_from_secs_f64(args.hil_timeout) {
+            Ok(d) if !d.is_zero() => d,
+            _ => {
+                return error(&format!(
+                    "--hil-timeout {}: expected a positive number of seconds",
+                    args.hil_timeout
+                ));
+            }
+        };
+        match Remote::connect(args.hil_bind, server, wait) {
             Ok(r) => sim.drive_remotely(r),
             Err(e) => return error(&e),
         }

@@ -150,6 +150,8 @@ def test_limits_kept(run):
     assert np.all(run.q >= lower) and np.all(run.q <= upper)
     margin = np.minimum(run.q - lower, upper - run.q).min()
     assert run.summary["min_joint_margin"] == pytest.approx(margin)
+    # the plant stops its joints at their limits: what the limit task keeps is the margin
+    assert margin >= 0.02, margin
     after = run.time >= 5.0
     assert after.any()
     assert np.all(run.manipulability[after] >= run.manipulability_bound)
@@ -254,34 +256,28 @@ def test_log_not_writable(tmp_path):
 
 
 def count_during(target):
-    """Counts in a Python loop while a thread runs `target`: (count, seconds, longest stall)."""
+    """Counts in a Python loop while a thread runs `target`: the times of the counts."""
     thread = threading.Thread(target=target)
-    n = 0
-    longest = 0.0
-    last = start = time.perf_counter()
+    times = []
     thread.start()
     while thread.is_alive():
-        n += 1
-        now = time.perf_counter()
-        longest = max(longest, now - last)
-        last = now
+        times.append(time.perf_counter())
     thread.join()
-    return n, last - start, longest
+    return np.array(times)
 
 
 def test_gil_released():
-    """A thread runs the scenario while this one counts: the count keeps its pace (measured
-    against a thread that only sleeps) and never stalls for long. Holding the GIL through
-    the run would stall the loop for the whole run (a rate of a few percent)."""
-    n, elapsed, _ = count_during(lambda: time.sleep(0.3))
-    pace = n / elapsed
+    """A thread runs the scenario while this one counts: this loop keeps running throughout
+    the run, in every quarter of it. Holding the GIL through the run would stop the loop
+    for the whole run. (Not a rate: how fast it counts depends on the machine's load.)"""
     result = []
-    n, elapsed, longest = count_during(lambda: result.append(run_scenario("trident")))
+    times = count_during(lambda: result.append(run_scenario("trident")))
     assert result and result[0].success
-    wall = result[0].wall_time
-    assert elapsed >= wall
-    assert longest < 0.25 * wall, (longest, wall)
-    assert n / elapsed > 0.2 * pace, (n, elapsed, pace)
+    start, end = times[0], times[-1]
+    assert end - start >= 0.9 * result[0].wall_time
+    edges = np.linspace(start, end, 5)
+    per_quarter = np.histogram(times, edges)[0]
+    assert np.all(per_quarter > 0), per_quarter
 
 
 def test_trident_has_no_payload_figures(run):

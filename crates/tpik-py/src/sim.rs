@@ -205,8 +205,11 @@ impl Run {
     /// The figures the run is judged by (a new dict on every access): success, grasped_at,
     /// min_joint_margin, min_manipulability (after the 5 s transient), max_qdot_step,
     /// rms_error (after the scenario's settling time), final_error, final_angle_error (rad),
-    /// max_closure_position / max_closure_angle and max_grip_position / max_grip_angle (with a
-    /// payload, else None), peak_torque (N m) and peak_torque_joint, real_time_factor.
+    /// max_closure_position / max_closure_angle, max_grip_position / max_grip_angle,
+    /// max_internal_force / max_internal_moment (the hands' squeeze on the payload, N and
+    /// N m) and max_commanded_relative_speed / max_commanded_relative_rate (the holding
+    /// frames' relative twist `y` asks for) (with a payload, else None), peak_torque (N m)
+    /// and peak_torque_joint, real_time_factor.
     #[getter]
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = &self.summary;
@@ -223,6 +226,13 @@ impl Run {
         d.set_item("max_closure_angle", s.max_closure_angle)?;
         d.set_item("max_grip_position", s.max_grip_position)?;
         d.set_item("max_grip_angle", s.max_grip_angle)?;
+        d.set_item("max_internal_force", s.max_internal_force)?;
+        d.set_item("max_internal_moment", s.max_internal_moment)?;
+        d.set_item(
+            "max_commanded_relative_speed",
+            s.max_commanded_relative_speed,
+        )?;
+        d.set_item("max_commanded_relative_rate", s.max_commanded_relative_rate)?;
         d.set_item("peak_torque", s.peak_torque.0)?;
         d.set_item("peak_torque_joint", s.peak_torque.1)?;
         d.set_item("real_time_factor", s.real_time_factor)?;

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Vector3, Vector6};
 use rapier3d_f64::prelude::*;
 
 use crate::convert;
@@ -659,6 +659,36 @@ impl Plant {
             worst = (worst.0.max(d), worst.1.max(a));
         }
         Some(worst)
+    }
+
+    /// The wrench each payload joint put on the payload over the last step, force then
+    /// moment about the payload's centre (both joints hold it there), world frame (N, N m):
+    /// rapier's constraint impulses of the step divided by its length. `None` without a
+    /// payload.
+    pub fn payload_joint_wrenches(&self) -> Option<[Vector6<f64>; 2]> {
+        let p = self.payload.as_ref()?;
+        let rotation = self.payload_pose()?.rotation;
+        let dt = self.dt();
+        let mut out = [Vector6::zeros(); 2];
+        for (k, w) in out.iter_mut().enumerate() {
+            let joint = self.physics.impulse_joints.get(p.joints[k])?;
+            // the impulses act along the joint's first frame (the link's, which holds the
+            // payload's frame), positive on the link and negative on the payload
+            let i = joint.impulses;
+            let f = rotation * Vector3::new(-i[0], -i[1], -i[2]) / dt;
+            let m = rotation * Vector3::new(-i[3], -i[4], -i[5]) / dt;
+            *w = Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z);
+        }
+        Some(out)
+    }
+
+    /// The internal wrench the hands exert on the payload over the last step: half the
+    /// difference of the two joints' wrenches (what they squeeze or twist it with, which
+    /// moves nothing), its force and moment magnitudes (N, N m); `None` without a payload.
+    pub fn payload_internal_wrench(&self) -> Option<(f64, f64)> {
+        let [a, b] = self.payload_joint_wrenches()?;
+        let d = (a - b) / 2.0;
+        Some((d.fixed_rows::<3>(0).norm(), d.fixed_rows::<3>(3).norm()))
     }
 
     /// `Err(Diverged)` naming the first body whose state is not finite.

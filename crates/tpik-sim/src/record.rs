@@ -11,7 +11,8 @@ use crate::simulation::Simulation;
 use crate::water::hydrodynamics::Shape;
 
 /// The topic of the closure violation, logged when the hands hold a payload: the drift of
-/// the two holding frames' relative pose and the payload joints' error.
+/// the two holding frames' relative pose, the payload joints' error, the hands' internal
+/// wrench on the payload and the relative twist `y` commands.
 pub const CLOSURE: (&str, &str) = ("/tpik/closure", "tpik.Closure");
 
 /// The series topics, in the order [`Logger::sample`] writes them ([`CLOSURE`] after them).
@@ -165,10 +166,19 @@ impl Logger {
             series.push(SeriesGroup {
                 topic: CLOSURE.0.into(),
                 schema: CLOSURE.1.into(),
-                fields: ["position", "angle", "grip_position", "grip_angle"]
-                    .iter()
-                    .map(|s| s.to_string())
-                    .collect(),
+                fields: [
+                    "position",
+                    "angle",
+                    "grip_position",
+                    "grip_angle",
+                    "internal_force",
+                    "internal_moment",
+                    "commanded_relative_speed",
+                    "commanded_relative_rate",
+                ]
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             });
         }
         let log = Log::create(path, &Scene { bodies, series })?;
@@ -231,6 +241,10 @@ impl Logger {
                     finite(s.closure_angle_error),
                     finite(s.grip_position_error),
                     finite(s.grip_angle_error),
+                    finite(s.internal_force),
+                    finite(s.internal_moment),
+                    finite(s.commanded_relative_speed),
+                    finite(s.commanded_relative_rate),
                 ],
             )?;
         }

@@ -52,6 +52,17 @@ pub struct Sample {
     pub grip_position_error: f64,
     /// ... and angle (rad).
     pub grip_angle_error: f64,
+    /// With a payload: the internal wrench the hands exert on it over the last physics step
+    /// (half the difference of its two joints' wrenches: the squeeze and twist that move
+    /// nothing), force (N; NaN without a payload).
+    pub internal_force: f64,
+    /// ... and moment (N m).
+    pub internal_moment: f64,
+    /// With a payload: the relative twist of the holding frames that `y` commands (zero
+    /// when the controller keeps the closure), linear (m/s; NaN without a payload).
+    pub commanded_relative_speed: f64,
+    /// ... and angular (rad/s).
+    pub commanded_relative_rate: f64,
 }
 
 /// The figures a run is judged by.
@@ -85,6 +96,16 @@ pub struct Summary {
     pub max_grip_position: Option<f64>,
     /// ... and angle (rad).
     pub max_grip_angle: Option<f64>,
+    /// With a payload: the largest internal wrench of the hands on it, force (N; `None`
+    /// without a payload).
+    pub max_internal_force: Option<f64>,
+    /// ... and moment (N m).
+    pub max_internal_moment: Option<f64>,
+    /// With a payload: the largest relative twist of the holding frames `y` commanded,
+    /// linear (m/s; `None` without a payload).
+    pub max_commanded_relative_speed: Option<f64>,
+    /// ... and angular (rad/s).
+    pub max_commanded_relative_rate: Option<f64>,
     /// The largest joint torque of the run, its magnitude (N m) and joint (index in `q`).
     pub peak_torque: (f64, usize),
     /// Simulated seconds per wall-clock second.
@@ -150,6 +171,10 @@ impl Run {
                 max_closure_angle: None,
                 max_grip_position: None,
                 max_grip_angle: None,
+                max_internal_force: None,
+                max_internal_moment: None,
+                max_commanded_relative_speed: None,
+                max_commanded_relative_rate: None,
                 peak_torque: (0.0, 0),
                 real_time_factor: 0.0,
             },
@@ -252,6 +277,10 @@ impl Run {
             max_closure_angle: closure.1,
             max_grip_position: grip.0,
             max_grip_angle: grip.1,
+            max_internal_force: largest(|s| s.internal_force),
+            max_internal_moment: largest(|s| s.internal_moment),
+            max_commanded_relative_speed: largest(|s| s.commanded_relative_speed),
+            max_commanded_relative_rate: largest(|s| s.commanded_relative_rate),
             peak_torque: peak,
             real_time_factor: if self.wall_time > 0.0 {
                 self.simulated / self.wall_time

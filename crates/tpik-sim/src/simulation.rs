@@ -437,6 +437,8 @@ impl Simulation {
         let goal = self.scenario.goal_pose();
         let closure = self.plant.closure_violation();
         let grip = self.plant.grip_error();
+        let internal = self.plant.payload_internal_wrench();
+        let relative = self.commanded_relative_twist(q, vehicle)?;
         let mu = match self.manipulability {
             Some((f, rows, _)) => self.robot.manipulability(f, q, rows)?.0,
             None => f64::NAN,
@@ -463,7 +465,41 @@ impl Simulation {
             closure_angle_error: closure.map_or(f64::NAN, |c| c.1),
             grip_position_error: grip.map_or(f64::NAN, |c| c.0),
             grip_angle_error: grip.map_or(f64::NAN, |c| c.1),
+            internal_force: internal.map_or(f64::NAN, |w| w.0),
+            internal_moment: internal.map_or(f64::NAN, |w| w.1),
+            commanded_relative_speed: relative.map_or(f64::NAN, |r| r.0),
+            commanded_relative_rate: relative.map_or(f64::NAN, |r| r.1),
         })
+    }
+
+    /// With a payload: the relative twist of the second holding frame with respect to the
+    /// first's body that `y` commands at the state (`q`, `vehicle`), its linear and angular
+    /// magnitudes (m/s, rad/s): `[v_b − v_a − ω_a × (p_b − p_a); ω_b − ω_a]` from the two
+    /// frames' Jacobians. What the closure task asks to be zero, and what only the
+    /// controller decides (the payload's joints bind the plant's hands whatever `y` is).
+    fn commanded_relative_twist(
+        &self,
+        q: &[f64],
+        vehicle: &Isometry3<f64>,
+    ) -> Result<Option<(f64, f64)>, SimError> {
+        let Some(p) = &self.plant.payload else {
+            return Ok(None);
+        };
+        let n = self.y.len();
+        let mut twist = [Vector6::zeros(); 2];
+        let mut position = [nalgebra::Vector3::zeros(); 2];
+        for k in 0..2 {
+            let f = self.names.frame(&p.held_by[k]).unwrap_or(0);
+            let j = self.robot.jacobian(f, q, vehicle)?;
+            twist[k] = Vector6::from_fn(|r, _| (0..n).map(|c| j[r * n + c] * self.y[c]).sum());
+            position[k] = self.robot.pose(f, q, vehicle)?.translation.vector;
+        }
+        let (a, b) = (twist[0], twist[1]);
+        let wa = a.fixed_rows::<3>(3).into_owned();
+        let linear =
+            b.fixed_rows::<3>(0) - a.fixed_rows::<3>(0) - wa.cross(&(position[1] - position[0]));
+        let angular = b.fixed_rows::<3>(3) - wa;
+        Ok(Some((linear.norm(), angular.norm())))
     }
 
     /// Whether a log frame falls on the next step.

@@ -122,10 +122,12 @@ fn the_payload_reaches_its_drop_off_pose_for_four_seeds_in_currents_up_to_0_1_m_
             "{at}: the payload's joints gave {} m",
             s.max_grip_position.unwrap()
         );
+        // the plant's joints stop at their limits: the limit task is judged by the margin it
+        // keeps (0.034 rad measured; tests/scenarios.rs has the run without it)
         assert!(
-            s.min_joint_margin >= 0.0,
-            "{at}: a joint went {} rad past its limit",
-            -s.min_joint_margin
+            s.min_joint_margin >= 0.02,
+            "{at}: a joint came within {} rad of its limit",
+            s.min_joint_margin
         );
         let bound = run.manipulability_bound.unwrap();
         assert!(
@@ -198,8 +200,51 @@ fn without_the_closure_task_the_arms_fight_the_payload_and_it_stalls() {
         o.max_closure_position.unwrap() * 1e3,
         o.max_grip_position.unwrap() * 1e3
     );
-    // the payload's joints bind: the hands cannot part, the payload follows both ...
+    // the payload's joints bind: the hands cannot part, the payload follows both, whatever
+    // the controller does; so the closure's evidence is what only the controller decides:
+    // the relative twist of the hands y commands, and the wrench the arms then squeeze the
+    // payload with
     assert!(o.max_closure_position.unwrap() <= 0.005 && o.max_grip_position.unwrap() <= 0.005);
+    let (cv, cw) = (
+        c.max_commanded_relative_speed.unwrap(),
+        c.max_commanded_relative_rate.unwrap(),
+    );
+    let (ov, ow) = (
+        o.max_commanded_relative_speed.unwrap(),
+        o.max_commanded_relative_rate.unwrap(),
+    );
+    let (cf, cm) = (
+        c.max_internal_force.unwrap(),
+        c.max_internal_moment.unwrap(),
+    );
+    let (of, om) = (
+        o.max_internal_force.unwrap(),
+        o.max_internal_moment.unwrap(),
+    );
+    println!(
+        "commanded relative twist: {cv:.2e} m/s, {cw:.2e} rad/s with the closure, {ov:.3} m/s, \
+         {ow:.3} rad/s without; internal wrench: {cf:.1} N, {cm:.1} N m with, {of:.1} N, \
+         {om:.1} N m without"
+    );
+    // with the closure y asks for no relative motion but the drift's correction (its gain
+    // times at most 0.2 mm and 0.08°), and the arms carry the payload without squeezing it
+    assert!(
+        cv <= 1e-3 && cw <= 5e-3,
+        "with the closure: {cv} m/s, {cw} rad/s"
+    );
+    assert!(
+        cf <= 40.0 && cm <= 40.0,
+        "with the closure: {cf} N, {cm} N m"
+    );
+    // without it each hand goes its own way and the arms fight through the payload
+    assert!(
+        ov >= 0.05 && ow >= 0.05,
+        "without the closure: {ov} m/s, {ow} rad/s"
+    );
+    assert!(
+        of >= 100.0 && of >= 5.0 * cf,
+        "internal force {of} N against {cf} N"
+    );
     // ... so the left hand's task pulls against the right arm: torques at the effort limits
     let limits = effort();
     let saturated = open
@@ -221,6 +266,43 @@ fn without_the_closure_task_the_arms_fight_the_payload_and_it_stalls() {
         o.final_error,
         c.final_error
     );
+}
+
+#[test]
+fn the_payload_joints_wrenches_obey_newtons_law() {
+    // the two joints' forces on the payload and its weight in water accelerate the mass
+    // rapier moves (true plus added): (m + m_a) a = f_a + f_b − m_w g ẑ (its drag at these
+    // speeds is below 0.1 N), at every step of the first 0.4 s (the arms sag under the load,
+    // then the controller lifts it), which fixes the sign, frame and units of the wrenches
+    let s = scenario(&[]);
+    let weight = s.payload.as_ref().unwrap().mass_in_water * 9.81;
+    let mut sim = Simulation::new(s).unwrap();
+    let velocity = |sim: &Simulation| {
+        let p = sim.plant();
+        let rb = p
+            .physics
+            .bodies
+            .get(p.payload.as_ref().unwrap().handle)
+            .unwrap();
+        nalgebra::Vector3::new(rb.linvel().x, rb.linvel().y, rb.linvel().z)
+    };
+    let mass = sim.plant().payload.as_ref().unwrap().moved_mass;
+    let dt = sim.plant().dt();
+    let mut worst = 0.0f64;
+    let mut v = velocity(&sim);
+    for _ in 0..400 {
+        sim.step().unwrap();
+        let now = velocity(&sim);
+        let [a, b] = sim.plant().payload_joint_wrenches().unwrap();
+        let force = (a + b).fixed_rows::<3>(0) - nalgebra::Vector3::new(0.0, 0.0, weight);
+        let residual = (mass * (now - v) / dt - force).norm();
+        worst = worst.max(residual);
+        v = now;
+    }
+    println!(
+        "Newton's law on the payload: residual at most {worst:.3} N (weight in water {weight:.1} N)"
+    );
+    assert!(worst < 0.02 * weight, "residual {worst} N");
 }
 
 #[test]

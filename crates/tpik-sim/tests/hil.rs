@@ -54,7 +54,8 @@ fn trident_grasps_with_the_controller_in_tpik_rt() {
     client.set_server(server);
 
     let mut sim = Simulation::new(scenario).unwrap();
-    sim.drive_remotely(Remote::from_client(client, Duration::from_secs(1)));
+    // a generous wait for each answer: the loop is on the same busy machine
+    sim.drive_remotely(Remote::from_client(client, Duration::from_secs(10)));
     let (remote, report) = {
         let r = sim.run(None, &mut |_| {});
         stop.store(true, Ordering::Relaxed);
@@ -78,7 +79,7 @@ fn trident_grasps_with_the_controller_in_tpik_rt() {
         "not grasped through tpik-rt: final error {}",
         s.final_error
     );
-    assert!(s.min_joint_margin >= 0.0);
+    assert!(s.min_joint_margin >= 0.02, "margin {}", s.min_joint_margin);
     // the same controller on the same states: the same run, to rounding
     let (a, b) = (s.grasped_at.unwrap(), local.summary.grasped_at.unwrap());
     assert!((a - b).abs() <= 0.05, "grasped at {a} s, in-process {b} s");
@@ -90,8 +91,11 @@ fn trident_grasps_with_the_controller_in_tpik_rt() {
         }
     }
     println!("largest difference of the joint-rate references: {worst:.2e} rad/s");
+    // a self-comparison (the same controller in and out of process): the states reach the
+    // loop through the protocol, whose decoding renormalizes the quaternions, and the closed
+    // loop amplifies those last bits over the mission to 3.1e-4 rad/s (measured)
     assert!(
-        worst < 1e-3,
+        worst < 5e-4,
         "the remote run departs from the local one by {worst}"
     );
     // one state per controller step once the object is seen, each accepted and stepped

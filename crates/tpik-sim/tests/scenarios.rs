@@ -12,6 +12,12 @@ fn run(name: &str, overrides: &[(String, toml::Value)]) -> Result<Run, SimError>
     sim.run(None, &mut |_| {}).map_err(|(e, _)| e)
 }
 
+/// The joint-limit margin the stacks keep in closed loop (their bands are 0.15 rad; the
+/// missions' worst measured margin is 0.032 rad): what a broken limit task could not keep,
+/// since without it the joints reach their stops
+/// (`without_the_joint_limit_task_a_joint_reaches_its_stop`).
+const MARGIN: f64 = 0.02;
+
 /// A current of magnitude up to `max` in a direction set by the seed.
 fn current(seed: u64, max: f64) -> [f64; 3] {
     let a = seed as f64 * 2.399_963; // golden angle: directions spread round the circle
@@ -69,10 +75,12 @@ fn the_grasp_succeeds_for_fifty_seeds_in_currents_up_to_0_2_m_s() {
             "seed {seed}: final error {}",
             s.final_error
         );
+        // the plant's joints stop at their limits: a margin >= 0 holds with any controller,
+        // so the joint-limit task is judged by the margin it keeps (0.0336 rad measured)
         assert!(
-            s.min_joint_margin >= 0.0,
-            "seed {seed}: a joint went {} past its limit",
-            -s.min_joint_margin
+            s.min_joint_margin >= MARGIN,
+            "seed {seed}: a joint came within {} rad of its limit",
+            s.min_joint_margin
         );
         let bound = run.manipulability_bound.unwrap();
         assert!(
@@ -133,12 +141,74 @@ fn station_keeping_holds_the_hand_within_2_cm_rms_for_ten_minutes() {
         );
         assert!(s.rms_error <= 0.02, "current {c:?}: RMS {} m", s.rms_error);
         assert!(s.success);
-        assert!(s.min_joint_margin >= 0.0);
+        assert!(
+            s.min_joint_margin >= MARGIN,
+            "margin {}",
+            s.min_joint_margin
+        );
         println!(
             "current {c:?}: RMS hand error {:.4} m, RTF {:.0}",
             s.rms_error, s.real_time_factor
         );
     }
+}
+
+#[test]
+fn without_the_joint_limit_task_a_joint_reaches_its_stop() {
+    // the control of the margin asserted above: the same missions with the joint-limit
+    // level taken out of the stack drive a joint onto its hard stop
+    let stack = include_str!("../../../config/trident.toml");
+    let start = stack.find("# (1) joint limits").unwrap();
+    let end = stack.find("# (2) manipulability").unwrap();
+    let text = format!("{}{}", &stack[..start], &stack[end..]);
+    assert!(!text.contains("type = \"joint_limits\""));
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("trident_no_limits.toml");
+    std::fs::write(&path, text).unwrap();
+    let stack = (
+        "stack".to_string(),
+        toml::Value::String(path.display().to_string()),
+    );
+    let mut worst = f64::INFINITY;
+    for seed in 0..2 {
+        let overrides = vec![
+            ("seed".to_string(), toml::Value::Integer(seed)),
+            ("duration".to_string(), value(20.0)),
+            stack.clone(),
+        ];
+        // the shipped scenario file, its paths relative to the repository's scenarios/
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        let text = include_str!("../../../scenarios/trident.toml");
+        let scenario = Scenario::parse(text, "trident.toml", Some(dir), &overrides).unwrap();
+        let run = Simulation::new(scenario)
+            .unwrap()
+            .run(None, &mut |_| {})
+            .map_err(|(e, _)| e)
+            .unwrap();
+        let s = &run.summary;
+        println!(
+            "without the joint-limit task, seed {seed}: margin {:.4} rad, joint {}",
+            s.min_joint_margin,
+            run.joint_names[stopped(&run)]
+        );
+        worst = worst.min(s.min_joint_margin);
+    }
+    assert!(
+        worst < 0.005,
+        "the joints kept {worst} rad from their limits"
+    );
+}
+
+/// The joint nearest its limit over a run.
+fn stopped(run: &Run) -> usize {
+    let margin = |j: usize| {
+        run.samples
+            .iter()
+            .map(|s| (s.q[j] - run.limits[j].0).min(run.limits[j].1 - s.q[j]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    (0..run.joint_names.len())
+        .min_by(|&a, &b| margin(a).total_cmp(&margin(b)))
+        .unwrap()
 }
 
 #[test]

@@ -26,6 +26,10 @@ class _Summary(TypedDict):
     max_closure_angle: float | None
     max_grip_position: float | None
     max_grip_angle: float | None
+    max_internal_force: float | None
+    max_internal_moment: float | None
+    max_commanded_relative_speed: float | None
+    max_commanded_relative_rate: float | None
     peak_torque: float
     peak_torque_joint: int
     real_time_factor: float
