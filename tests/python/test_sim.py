@@ -30,6 +30,10 @@ SUMMARY_KEYS = {
     "max_closure_angle",
     "max_grip_position",
     "max_grip_angle",
+    "max_internal_force",
+    "max_internal_moment",
+    "max_commanded_relative_speed",
+    "max_commanded_relative_rate",
     "peak_torque",
     "peak_torque_joint",
     "real_time_factor",
@@ -281,7 +285,13 @@ def test_gil_released():
 
 
 def test_trident_has_no_payload_figures(run):
-    for key in ("max_closure_position", "max_closure_angle", "max_grip_position"):
+    for key in (
+        "max_closure_position",
+        "max_closure_angle",
+        "max_grip_position",
+        "max_internal_force",
+        "max_commanded_relative_speed",
+    ):
         assert run.summary[key] is None
 
 

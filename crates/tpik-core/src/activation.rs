@@ -257,6 +257,96 @@ mod tests {
         assert!((ineq.reference_rate(1.0, 2.0).unwrap() + 0.4).abs() < 1e-12);
     }
 
+    /// The raised-cosine bells of REFERENCE §1.2, written out: 1 below `x0`, 0 above `x1`.
+    fn bell_down(x: f64, x0: f64, x1: f64) -> f64 {
+        if x <= x0 {
+            1.0
+        } else if x >= x1 {
+            0.0
+        } else {
+            0.5 * (core::f64::consts::PI * (x - x0) / (x1 - x0)).cos() + 0.5
+        }
+    }
+
+    #[test]
+    fn every_window_against_its_closed_form_across_its_range() {
+        // σ ≤ 1 (band 0.2), σ ≥ -1 (band 0.3), -1 ≤ σ ≤ 1 (band 0.25), gain 2: activation,
+        // target and reference rate of eq. (10) on a grid through every band and edge
+        let gain = 2.0;
+        let most = Inequality::at_most(1.0_f64, 0.2).unwrap();
+        let least = Inequality::at_least(-1.0_f64, 0.3).unwrap();
+        let both = Inequality::between(-1.0_f64, 1.0, 0.25).unwrap();
+        for k in -300..=300 {
+            let s = k as f64 / 200.0;
+            // at most: active rising over [0.8, 1], driven down to 0.8 from above it
+            let a = 1.0 - bell_down(s, 0.8, 1.0);
+            let r = if s > 0.8 { -gain * (s - 0.8) } else { 0.0 };
+            assert!(
+                (most.activation(s).unwrap() - a).abs() < 1e-12,
+                "at most, σ = {s}"
+            );
+            assert_eq!(most.target(s).unwrap(), 0.8);
+            assert!(
+                (most.reference_rate(s, gain).unwrap() - r).abs() < 1e-12,
+                "σ = {s}"
+            );
+            // at least: active falling over [-1, -0.7], driven up to -0.7 from below it
+            let a = bell_down(s, -1.0, -0.7);
+            let r = if s < -0.7 { -gain * (s + 0.7) } else { 0.0 };
+            assert!(
+                (least.activation(s).unwrap() - a).abs() < 1e-12,
+                "at least, σ = {s}"
+            );
+            assert_eq!(least.target(s).unwrap(), -0.7);
+            assert!(
+                (least.reference_rate(s, gain).unwrap() - r).abs() < 1e-12,
+                "σ = {s}"
+            );
+            // between: both bands; the target is the inner edge of the nearer one
+            let a = bell_down(s, -1.0, -0.75) + 1.0 - bell_down(s, 0.75, 1.0);
+            let t = if s < 0.0 { -0.75 } else { 0.75 };
+            let r = if s < -0.75 || s > 0.75 {
+                -gain * (s - t)
+            } else {
+                0.0
+            };
+            assert!(
+                (both.activation(s).unwrap() - a).abs() < 1e-12,
+                "between, σ = {s}"
+            );
+            if s != 0.0 {
+                assert_eq!(both.target(s).unwrap(), t, "σ = {s}");
+            }
+            assert!(
+                (both.reference_rate(s, gain).unwrap() - r).abs() < 1e-12,
+                "σ = {s}"
+            );
+        }
+        // a wider window: 5.4 is nearer the upper band's edge (9, 3.6 away) than the lower's
+        // (1, 4.4 away), 4.6 the other way round
+        let skew = Inequality::between(0.0_f64, 10.0, 1.0).unwrap();
+        assert_eq!(skew.target(5.4).unwrap(), 9.0);
+        assert_eq!(skew.target(4.6).unwrap(), 1.0);
+    }
+
+    #[test]
+    fn reference_gains_zero_negative_and_overflowing() {
+        let w = Inequality::at_most(1.0_f64, 0.2).unwrap();
+        assert_eq!(w.reference_rate(2.0, 0.0).unwrap(), 0.0);
+        assert!(w.reference_rate(2.0, -1.0).is_err());
+        assert!(w.reference_rate(2.0, f64::NAN).is_err());
+        assert!(w.reference_rate(1e300, 1e300).is_err());
+        assert!(w.reference_rate(f64::INFINITY, 1.0).is_err());
+        // equality rows: -γ(σ - σ°), any sign of error, a gain >= 0 only
+        assert_eq!(equality_rate(3.0_f64, 1.0, 0.5).unwrap(), -1.0);
+        assert_eq!(equality_rate(-3.0_f64, 1.0, 0.5).unwrap(), 2.0);
+        assert_eq!(equality_rate(3.0_f64, 1.0, 0.0).unwrap(), 0.0);
+        assert!(equality_rate(3.0_f64, 1.0, -0.5).is_err());
+        assert!(equality_rate(1e300_f64, -1e300, 1e10).is_err());
+        assert!(equality_rate(f64::NAN, 1.0, 1.0).is_err());
+        assert!(equality_rate(1.0, f64::INFINITY, 1.0).is_err());
+    }
+
     #[test]
     fn between_uses_nearest_band() {
         let ineq = Inequality::between(0.0_f64, 1.0, 0.1).unwrap();
