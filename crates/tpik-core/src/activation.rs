@@ -305,7 +305,7 @@ mod tests {
             // between: both bands; the target is the inner edge of the nearer one
             let a = bell_down(s, -1.0, -0.75) + 1.0 - bell_down(s, 0.75, 1.0);
             let t = if s < 0.0 { -0.75 } else { 0.75 };
-            let r = if s < -0.75 || s > 0.75 {
+            let r = if !(-0.75..=0.75).contains(&s) {
                 -gain * (s - t)
             } else {
                 0.0
