@@ -292,3 +292,48 @@ fn an_unknown_vehicle_velocity_is_named() {
     assert_eq!(e.field, "actuated");
     assert!(e.message.contains("\"pich\""), "{e}");
 }
+
+/// A level holds up to `R` rows summed over its tasks, counted per level: exactly `R` is
+/// accepted, one more is the typed capacity error, and rows of other levels do not count.
+#[test]
+fn a_level_takes_exactly_its_row_capacity() {
+    use tpik::core::controller::Controller;
+    use tpik::core::tasks::{FrameOrientation, FramePosition, Goal, JointLimits, Tilt};
+    use tpik::core::{Error, Params};
+
+    let (model, names) = urdf::load::<f64, DOF, FRAMES>("urdf/trident.urdf").unwrap();
+    let ee = names.frame("end_effector").unwrap();
+    let goal = Goal::World(Isometry3::translation(1.0, 0.0, 0.0));
+    let params = Params::icat(1e-3, 1e-4, 1.0).unwrap();
+    let mut c = Controller::<f64, DOF, FRAMES, 4, 7>::new(model.clone(), params).unwrap();
+    let first = c.add_level(false).unwrap();
+    let second = c.add_level(false).unwrap();
+    // 7 joint-limit rows fill the second level; the first's count starts at zero
+    let limits = JointLimits::new(&model, 0.1, 1.0).unwrap();
+    c.add_task(second, AnyTask::JointLimits(limits)).unwrap();
+    let position = FramePosition::new(&model, ee, goal, 1.0, 0.5).unwrap();
+    let orientation = FrameOrientation::new(&model, ee, goal, 1.0, 0.5).unwrap();
+    c.add_task(first, AnyTask::FramePosition(position)).unwrap();
+    c.add_task(first, AnyTask::FrameOrientation(orientation))
+        .expect("3 + 3 rows in a level of 7");
+    let tilt = Tilt::new(0.2, 0.05, 1.0).unwrap();
+    c.add_task(first, AnyTask::Tilt(tilt))
+        .expect("3 + 3 + 1 rows: exactly the capacity");
+    let full = c.add_task(first, AnyTask::Tilt(tilt));
+    assert!(
+        matches!(
+            full,
+            Err(Error::Capacity {
+                what: "rows in one level",
+                capacity: 7
+            })
+        ),
+        "{full:?}"
+    );
+    assert_eq!(c.task_count(), 4, "the refused task is not kept");
+    let missing = c.add_task(2, AnyTask::Tilt(Tilt::new(0.2, 0.05, 1.0).unwrap()));
+    assert!(matches!(
+        missing,
+        Err(Error::InvalidParameter { name: "level", .. })
+    ));
+}
