@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from rust_examples import example
 
 ROOT = Path(__file__).resolve().parents[2]
 STATES = 40
@@ -55,7 +56,7 @@ ADDED_TOLERANCE = 1e-11
 
 def export(urdf: Path, mode: str, seed: int, out: Path, dt: float = DT[0]) -> dict:
     subprocess.run(
-        ["cargo", "run", "--release", "--quiet", "-p", "tpik-sim", "--example", "dynamics_export"]
+        example("dynamics_export")
         + ["--", str(urdf), mode, str(STATES), str(seed), str(out), repr(dt)],
         cwd=ROOT,
         check=True,

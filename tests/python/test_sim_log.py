@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
+from rust_examples import example
 
 ROOT = Path(__file__).resolve().parents[2]
 FOXGLOVE = ROOT / "crates" / "tpik-sim" / "schemas" / "foxglove"
@@ -32,8 +33,7 @@ def log(tmp_path_factory):
     """Every (schema, channel, message, json) of the example's log, and its summary."""
     path = tmp_path_factory.mktemp("sim_log") / "log.mcap"
     subprocess.run(
-        ["cargo", "run", "--release", "--quiet", "-p", "tpik-sim", "--example", "write_log"]
-        + ["--", str(path)],
+        example("write_log") + ["--", str(path)],
         cwd=ROOT,
         check=True,
     )

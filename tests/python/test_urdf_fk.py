@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yourdfpy
+from rust_examples import example
 from scipy.spatial.transform import Rotation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -17,7 +18,7 @@ MODELS = ["trident.urdf", "g500_eca4.urdf", "trident_dual.urdf"]
 
 def tpik_fk(urdf: Path, lines: list[str]) -> list[dict[str, np.ndarray]]:
     out = subprocess.run(
-        ["cargo", "run", "--release", "-q", "--example", "forward_kinematics", "--", str(urdf)],
+        example("forward_kinematics") + [str(urdf)],
         input="\n".join(lines) + "\n",
         capture_output=True,
         text=True,
