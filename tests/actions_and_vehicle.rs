@@ -308,17 +308,31 @@ fn a_level_takes_exactly_its_row_capacity() {
     let mut c = Controller::<f64, DOF, FRAMES, 4, 7>::new(model.clone(), params).unwrap();
     let first = c.add_level(false).unwrap();
     let second = c.add_level(false).unwrap();
+    assert_eq!(
+        (first, second),
+        (0, 1),
+        "add_level returns the new level's index"
+    );
     // 7 joint-limit rows fill the second level; the first's count starts at zero
     let limits = JointLimits::new(&model, 0.1, 1.0).unwrap();
-    c.add_task(second, AnyTask::JointLimits(limits)).unwrap();
     let position = FramePosition::new(&model, ee, goal, 1.0, 0.5).unwrap();
     let orientation = FrameOrientation::new(&model, ee, goal, 1.0, 0.5).unwrap();
-    c.add_task(first, AnyTask::FramePosition(position)).unwrap();
-    c.add_task(first, AnyTask::FrameOrientation(orientation))
-        .expect("3 + 3 rows in a level of 7");
     let tilt = Tilt::new(0.2, 0.05, 1.0).unwrap();
-    c.add_task(first, AnyTask::Tilt(tilt))
-        .expect("3 + 3 + 1 rows: exactly the capacity");
+    let indices = [
+        c.add_task(second, AnyTask::JointLimits(limits)).unwrap(),
+        c.add_task(first, AnyTask::FramePosition(position)).unwrap(),
+        c.add_task(first, AnyTask::FrameOrientation(orientation))
+            .expect("3 + 3 rows in a level of 7"),
+        c.add_task(first, AnyTask::Tilt(tilt))
+            .expect("3 + 3 + 1 rows: exactly the capacity"),
+    ];
+    assert_eq!(
+        indices,
+        [0, 1, 2, 3],
+        "add_task returns the new task's index"
+    );
+    let levels: Vec<_> = (0..4).map(|i| c.task_level(i)).collect();
+    assert_eq!(levels, [Some(1), Some(0), Some(0), Some(0)]);
     let full = c.add_task(first, AnyTask::Tilt(tilt));
     assert!(
         matches!(
