@@ -25,5 +25,7 @@ if [ "$(id -u)" = 0 ] && [ "$priority" != 0 ]; then
     flags+=(--realtime-priority "$priority")
 fi
 
-cargo build --release --quiet -p tpik-rt --example soak
+# the workspace's examples with its features (as cargo test --workspace builds them: nothing
+# to recompile after it; -p tpik-rt alone would resolve other features)
+cargo build --release --quiet --workspace --examples
 exec target/release/examples/soak --duration "$seconds" "${flags[@]}" "$@"

@@ -56,8 +56,7 @@ ADDED_TOLERANCE = 1e-11
 
 def export(urdf: Path, mode: str, seed: int, out: Path, dt: float = DT[0]) -> dict:
     subprocess.run(
-        example("dynamics_export")
-        + ["--", str(urdf), mode, str(STATES), str(seed), str(out), repr(dt)],
+        example("dynamics_export") + [str(urdf), mode, str(STATES), str(seed), str(out), repr(dt)],
         cwd=ROOT,
         check=True,
     )

@@ -33,7 +33,7 @@ def log(tmp_path_factory):
     """Every (schema, channel, message, json) of the example's log, and its summary."""
     path = tmp_path_factory.mktemp("sim_log") / "log.mcap"
     subprocess.run(
-        example("write_log") + ["--", str(path)],
+        example("write_log") + [str(path)],
         cwd=ROOT,
         check=True,
     )
