@@ -345,9 +345,113 @@ fn a_level_takes_exactly_its_row_capacity() {
         "{full:?}"
     );
     assert_eq!(c.task_count(), 4, "the refused task is not kept");
+    assert!(c.task_state(3).is_some() && c.task_state(4).is_none());
     let missing = c.add_task(2, AnyTask::Tilt(Tilt::new(0.2, 0.05, 1.0).unwrap()));
     assert!(matches!(
         missing,
         Err(Error::InvalidParameter { name: "level", .. })
     ));
+}
+
+/// One equality level, the end-effector's pose, that the arm alone can achieve (7 joints, 6
+/// rows), and the least-priority level; a bell far below the arm's singular values.
+const POSE_ONLY: &str = r#"
+[solver]
+algorithm = "icat"
+lambda = 1e-10
+threshold = 1e-5
+eta = 1.0
+
+[least_priority]
+arm = 0.0
+vehicle = 1.0
+
+[[level]]
+name = "end-effector pose"
+equality = true
+[[level.task]]
+type = "frame_position"
+frame = "end_effector"
+goal = { world = { xyz = [2.3, 0.4, 1.9], rpy = [3.0, 0.1, 0.2] } }
+gain = 0.5
+max_speed = 10.0
+[[level.task]]
+type = "frame_orientation"
+frame = "end_effector"
+goal = { world = { xyz = [2.3, 0.4, 1.9], rpy = [3.0, 0.1, 0.2] } }
+gain = 0.5
+max_speed = 10.0
+"#;
+
+/// The end-effector's twist `J y` at the input's state.
+fn ee_twist(c: &TridentController, y: &SVector<f64, DOF>) -> SVector<f64, 6> {
+    let (_, names) = urdf::load::<f64, DOF, FRAMES>("urdf/trident.urdf").unwrap();
+    let ee = names.frame("end_effector").unwrap();
+    c.kinematics().jacobian(c.model(), ee).unwrap() * y
+}
+
+/// With the vehicle's velocity measured, the arm is solved for it: the arm's joint rates
+/// plus the measured vehicle velocity give the twist the pose level asks for (what the
+/// uncoordinated solve achieves), not the twist the measured velocity would add to it.
+#[test]
+fn the_coordination_solves_the_arm_for_the_measured_vehicle_velocity() {
+    let mut c = build(POSE_ONLY);
+    let asked = c.step(&input(0.0)).unwrap().y;
+    let wanted = ee_twist(&c, &asked);
+    assert!(
+        wanted.norm() > 0.1,
+        "the pose task asks for little: {wanted}"
+    );
+    let measured = nalgebra::Vector6::new(0.05, -0.03, 0.02, 0.01, 0.015, -0.02);
+    let out = c
+        .step(&Input {
+            vehicle_velocity: Some(measured),
+            ..input(0.0)
+        })
+        .unwrap();
+    assert!(out.coordinated);
+    let mut actual = out.y;
+    actual.fixed_rows_mut::<6>(7).copy_from(&measured);
+    let got = ee_twist(&c, &actual);
+    let vehicle_part = {
+        let mut v = SVector::<f64, DOF>::zeros();
+        v.fixed_rows_mut::<6>(7).copy_from(&measured);
+        ee_twist(&c, &v)
+    };
+    assert!(
+        vehicle_part.norm() > 0.02,
+        "the measured velocity moves the hand little"
+    );
+    assert!(
+        (got - wanted).norm() < 1e-6 * wanted.norm(),
+        "arm + measured vehicle give {got}, the level asks {wanted}"
+    );
+}
+
+/// `set_least_priority` changes what the last level minimizes: with the vehicle's weights
+/// (eq. 24) the arm does the whole pose task and the vehicle stays still; with the arm's,
+/// the vehicle does it and the joints stay still (the 6 vehicle velocities can produce any
+/// twist of the hand).
+#[test]
+fn the_least_priority_weights_choose_what_stays_still() {
+    let mut c = build(POSE_ONLY);
+    let y = c.step(&input(0.0)).unwrap().y;
+    let (arm, vehicle) = (y.fixed_rows::<7>(0).norm(), y.fixed_rows::<6>(7).norm());
+    assert!(
+        vehicle < 1e-6 * arm,
+        "vehicle weights: arm {arm}, vehicle {vehicle}"
+    );
+    let mut weights = SVector::<f64, DOF>::zeros();
+    weights.fixed_rows_mut::<7>(0).fill(1.0);
+    c.set_least_priority(weights);
+    let z = c.step(&input(0.0)).unwrap().y;
+    let (arm, vehicle) = (z.fixed_rows::<7>(0).norm(), z.fixed_rows::<6>(7).norm());
+    assert!(
+        arm < 1e-6 * vehicle,
+        "arm weights: arm {arm}, vehicle {vehicle}"
+    );
+    assert!(
+        (ee_twist(&c, &z) - ee_twist(&c, &y)).norm() < 1e-6 * ee_twist(&c, &y).norm(),
+        "both achieve the pose level"
+    );
 }
