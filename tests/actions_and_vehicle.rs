@@ -455,3 +455,40 @@ fn the_least_priority_weights_choose_what_stays_still() {
         "both achieve the pose level"
     );
 }
+
+/// An inequality level of an action fades in like its equality levels: at the action's
+/// first step every level it names is at ramp 0 and changes nothing, so `y` is that of the
+/// stack without them (the vision level is active here: the box is 2 m off, beyond its
+/// 1.2 m distance bound).
+#[test]
+fn an_actions_inequality_levels_fade_in_too() {
+    let action = "[[action]]
+name = \"grasp\"
+levels = [\"vision and attitude\", \"end-effector pose\"]
+transition = 2.0
+";
+    let mut with = build(&edit(STACK, ACTION, action));
+    with.set_action(0, 0.0).unwrap();
+    let vision = STACK
+        .find("# (3) the object in view")
+        .expect("the shipped stack marks its vision level");
+    let end_effector = STACK
+        .find("# (5) the end-effector")
+        .expect("the shipped stack marks its end-effector level");
+    let mut without = build(&edit(&STACK[..vision], ACTION, ""));
+    let mut vision_only = build(&edit(&STACK[..end_effector], ACTION, ""));
+    let a = with.step(&input(0.0)).unwrap().y;
+    let b = without.step(&input(0.0)).unwrap().y;
+    let c = vision_only.step(&input(0.0)).unwrap().y;
+    assert!(
+        distance(c.as_slice(), b.as_slice()) > 0.01,
+        "the vision level is active at this state: {c} vs {b}"
+    );
+    assert!(distance(a.as_slice(), b.as_slice()) < 1e-12, "{a} vs {b}");
+    // half-way through the ramp the vision level acts
+    let mid = with.step(&input(1.0)).unwrap().y;
+    assert!(
+        distance(mid.as_slice(), b.as_slice()) > 1e-3,
+        "{mid} vs {b}"
+    );
+}
