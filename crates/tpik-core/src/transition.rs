@@ -169,6 +169,15 @@ mod tests {
     use super::*;
 
     #[test]
+    fn level_masks_hold_levels_below_64_only() {
+        assert_eq!(levels(&[]), 0);
+        assert_eq!(levels(&[0, 3, 63]), 1 | 1 << 3 | 1 << 63);
+        // 64 and beyond have no bit: ignored, never wrapped onto level 0
+        assert_eq!(levels(&[64, 65, 200]), 0);
+        assert_eq!(levels(&[5, 64]), 1 << 5);
+    }
+
+    #[test]
     fn levels_fade_in_and_out() {
         // level 3 is in no action, level 1 in both: safety levels, never faded
         let mut acts = Actions::<f64, 4>::new(&[levels(&[0, 1]), levels(&[1, 2])], 0.5).unwrap();
