@@ -383,11 +383,11 @@ gain = 0.5
 max_speed = 10.0
 "#;
 
-/// The end-effector's twist `J y` at the input's state.
-fn ee_twist(c: &TridentController, y: &SVector<f64, DOF>) -> SVector<f64, 6> {
+/// The end-effector's Jacobian at the controller's last step (its twist is `J y`).
+fn ee_jacobian(c: &TridentController) -> nalgebra::SMatrix<f64, 6, DOF> {
     let (_, names) = urdf::load::<f64, DOF, FRAMES>("urdf/trident.urdf").unwrap();
     let ee = names.frame("end_effector").unwrap();
-    c.kinematics().jacobian(c.model(), ee).unwrap() * y
+    c.kinematics().jacobian(c.model(), ee).unwrap()
 }
 
 /// With the vehicle's velocity measured, the arm is solved for it: the arm's joint rates
@@ -397,7 +397,8 @@ fn ee_twist(c: &TridentController, y: &SVector<f64, DOF>) -> SVector<f64, 6> {
 fn the_coordination_solves_the_arm_for_the_measured_vehicle_velocity() {
     let mut c = build(POSE_ONLY);
     let asked = c.step(&input(0.0)).unwrap().y;
-    let wanted = ee_twist(&c, &asked);
+    let j = ee_jacobian(&c);
+    let wanted = j * asked;
     assert!(
         wanted.norm() > 0.1,
         "the pose task asks for little: {wanted}"
@@ -412,11 +413,11 @@ fn the_coordination_solves_the_arm_for_the_measured_vehicle_velocity() {
     assert!(out.coordinated);
     let mut actual = out.y;
     actual.fixed_rows_mut::<6>(7).copy_from(&measured);
-    let got = ee_twist(&c, &actual);
+    let got = j * actual;
     let vehicle_part = {
         let mut v = SVector::<f64, DOF>::zeros();
         v.fixed_rows_mut::<6>(7).copy_from(&measured);
-        ee_twist(&c, &v)
+        j * v
     };
     assert!(
         vehicle_part.norm() > 0.02,
@@ -445,13 +446,14 @@ fn the_least_priority_weights_choose_what_stays_still() {
     weights.fixed_rows_mut::<7>(0).fill(1.0);
     c.set_least_priority(weights);
     let z = c.step(&input(0.0)).unwrap().y;
+    let j = ee_jacobian(&c);
     let (arm, vehicle) = (z.fixed_rows::<7>(0).norm(), z.fixed_rows::<6>(7).norm());
     assert!(
         arm < 1e-6 * vehicle,
         "arm weights: arm {arm}, vehicle {vehicle}"
     );
     assert!(
-        (ee_twist(&c, &z) - ee_twist(&c, &y)).norm() < 1e-6 * ee_twist(&c, &y).norm(),
+        (j * z - j * y).norm() < 1e-6 * (j * y).norm(),
         "both achieve the pose level"
     );
 }
