@@ -512,3 +512,112 @@ fn the_budget_floor_keeps_authority_for_lower_levels() {
         }
     }
 }
+
+#[test]
+fn clearing_the_bounds_restores_the_unbounded_solve() {
+    // the same levels with bounds, then with the bounds cleared: the second solve is the
+    // never-bounded solver's to rounding, and it leaves the bounds
+    let n = 9;
+    for seed in 0..20 {
+        let mut r = rng(19_900 + seed);
+        let mut levels = random_levels(&mut r, n, &[2, 3], true);
+        for l in levels.iter_mut() {
+            for x in l.x.iter_mut() {
+                *x *= 20.0;
+            }
+        }
+        let bound = SVector::<f64, 9>::repeat(0.1);
+        for params in [icat_exact(1.0), paper_exact()] {
+            let mut free = Solver::<f64, 9>::new(params);
+            let want = tpik_solve(&mut free, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
+            let mut s = Solver::<f64, 9>::new(params);
+            s.set_bounds(&-bound, &bound, 0.1).unwrap();
+            let bounded = tpik_solve(&mut s, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
+            assert!(
+                bounded.iter().all(|v| v.abs() <= 0.1 + 1e-12),
+                "seed {seed}"
+            );
+            s.clear_bounds();
+            let got = tpik_solve(&mut s, &levels, &[false; 2], Some(&[1.0; 9])).unwrap();
+            assert!(
+                rel_err(&got, &want) < 1e-12,
+                "seed {seed}: {got:?} vs {want:?}"
+            );
+            assert!(got.iter().any(|v| v.abs() > 0.1), "seed {seed}: {got:?}");
+        }
+    }
+}
+
+/// The numerical rank of `diag(w) Q` (zero-weight rows dropped), `Q` the projector onto the
+/// null space of the active rows of `levels`, by faer's SVDs.
+fn projected_weight_rank(levels: &[Level], w: &[f64]) -> usize {
+    let n = w.len();
+    let rows: Vec<Vec<f64>> = levels
+        .iter()
+        .flat_map(|l| {
+            (0..l.a.len())
+                .filter(|&i| l.a[i] > 0.0)
+                .map(|i| (0..l.j.ncols()).map(|c| l.j[(i, c)]).collect::<Vec<f64>>())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let q = if rows.is_empty() {
+        faer::Mat::<f64>::identity(n, n)
+    } else {
+        let j = faer::Mat::from_fn(rows.len(), n, |r, c| rows[r][c]);
+        let svd = j.svd().unwrap();
+        let s = svd.S().column_vector();
+        let v = svd.V();
+        let mut q = faer::Mat::<f64>::identity(n, n);
+        for k in 0..s.nrows() {
+            if s[k] > 1e-9 {
+                q -= v.col(k) * v.col(k).transpose();
+            }
+        }
+        q
+    };
+    let kept: Vec<usize> = (0..n).filter(|&i| w[i] != 0.0).collect();
+    if kept.is_empty() {
+        return 0;
+    }
+    let wq = faer::Mat::from_fn(kept.len(), n, |r, c| w[kept[r]] * q[(kept[r], c)]);
+    let s = wq.singular_values().unwrap();
+    s.iter().filter(|&&v| v > 1e-9).count()
+}
+
+#[test]
+fn the_least_priority_level_reports_the_rank_of_its_projected_rows() {
+    // uniform weights (the J = c·I fast path, whose free directions add to the rank), weights
+    // on a few components with the first non-zero or zero, and no weight at all
+    let n = 9;
+    let mut checked = 0;
+    for seed in 0..40 {
+        let mut r = rng(20_100 + seed);
+        let levels = random_levels(&mut r, n, &[2, 2], true);
+        let mut few = [0.0; 9];
+        for (i, w) in few
+            .iter_mut()
+            .enumerate()
+            .skip((seed % 2) as usize)
+            .step_by(3)
+        {
+            *w = 0.5 + i as f64 * 0.1;
+        }
+        for w in [[1.0; 9], [0.3; 9], few, [0.0; 9]] {
+            let want = projected_weight_rank(&levels, &w);
+            for params in [icat_exact(1.0), paper_exact()] {
+                let mut s = Solver::<f64, 9>::new(params);
+                tpik_solve(&mut s, &levels, &[false; 2], Some(&w)).unwrap();
+                let got = s.reports()[2].rank;
+                assert_eq!(
+                    got,
+                    want,
+                    "seed {seed} {:?} weights {w:?}",
+                    params.algorithm()
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 320);
+}

@@ -58,7 +58,9 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         }
         let (xt, bt) = (&work.xt, &work.bt);
         // X̃#I u = B̃ᵀ g(B̃B̃ᵀ) (a^{3/2} ⊙ u), from one factorization of size min(m, d)
-        scratch.rows.factor_rows(bt, m, d, spectral)?;
+        scratch
+            .rows
+            .factor_rows(bt, m, d, spectral, work.scale(true))?;
         let mut info = scratch.rows.factor.info;
         let pinv = &scratch.rows;
         let xi_times = |u: &[T; R]| pinv.pinv(bt, m, d, &times(&a32, u, m));
@@ -81,7 +83,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
                     }
                 }
             }
-            scratch.factor.compute(mat, d, spectral)?;
+            scratch.factor.compute(mat, d, spectral, T::zero())?;
             info.merge(&scratch.factor.info);
             let v = combine(xt, &times(&a2, &work.e, m), m);
             let z = scratch.factor.apply(&v.into());

@@ -33,7 +33,9 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         let reg = params.reg;
         let mut info = FactorInfo::none();
         let mut sat = T::one();
-        let tiny = T::EPSILON * T::EPSILON;
+        // a projected row at rounding noise of the row itself adds no rank (as in `Work::scale`)
+        let eps = T::lit(super::state::NEW_DIRECTION) * T::EPSILON;
+        let tiny = eps * eps;
         for i in 0..lv.m {
             let a = lv.a[i];
             // ĥ = h Q, with Q as the rows before this one left it
@@ -93,9 +95,13 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         // (αX)^# = Xᵀ K(XXᵀ), K the spectral function of eq. (17)
         let d = state.d;
         let xt = &work.xt;
-        scratch
-            .rows
-            .factor_rows(xt, m, d, Spectral::Paper(params.reg, alpha))?;
+        scratch.rows.factor_rows(
+            xt,
+            m,
+            d,
+            Spectral::Paper(params.reg, alpha),
+            work.scale(false),
+        )?;
         let pinv = &scratch.rows;
         let pinv_times = |u: &[T; R]| pinv.pinv(xt, m, d, u);
         let sat = if update_q {

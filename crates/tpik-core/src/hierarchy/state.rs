@@ -15,7 +15,7 @@ use crate::scalar::Real;
 /// Relative residual, in units of the scalar's epsilon, below which a row adds no new
 /// direction to `Z` (rounding level: a row in `span(Z)` leaves a few epsilons after two
 /// Gram-Schmidt passes; 64ε is 1.4e-14 in f64).
-const NEW_DIRECTION: f64 = 64.0;
+pub(crate) const NEW_DIRECTION: f64 = 64.0;
 
 /// The solver's preallocated workspace for one level (capacity `R` rows, nothing zeroed per
 /// call: only the leading `m` columns are written and read).
@@ -103,6 +103,21 @@ impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
             }
         }
         Ok(())
+    }
+
+    /// The largest squared norm of the level's rows in coordinates before the projection by
+    /// `Q` (times the activation when `weighted`, as iCAT's `B̃ = A^½ X̃`): projected rows at
+    /// [`NEW_DIRECTION`] epsilons of it are rounding noise.
+    pub(crate) fn scale(&self, weighted: bool) -> T {
+        let mut s = T::zero();
+        for i in 0..self.m {
+            let c = col(&self.jc, i);
+            let n = dot(c, c) * if weighted { self.a[i] } else { T::one() };
+            if n > s {
+                s = n;
+            }
+        }
+        s
     }
 
     /// The rows `w_i e_iᵀ` of a least-priority level `min ‖diag(w) y‖²` (zero weights dropped).

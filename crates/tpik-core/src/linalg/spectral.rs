@@ -163,12 +163,15 @@ impl<T: Real, const K: usize> Factor<T, K> {
         }
     }
 
-    /// Factorizes the leading `k×k` block of `m` (lower triangle read) for `f`.
+    /// Factorizes the leading `k×k` block of `m` (lower triangle read) for `f`. The reported
+    /// rank counts only pivots above `floor`: a matrix made of rounding noise (the rows of a
+    /// level its higher levels already constrain) has full rank relative to itself.
     pub(crate) fn compute(
         &mut self,
         m: &SMatrix<T, K, K>,
         k: usize,
         f: Spectral<T>,
+        floor: T,
     ) -> Result<(), Fail> {
         self.k = k;
         self.info = FactorInfo::none();
@@ -193,7 +196,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
             self.r = 1;
             self.mode = Mode::Eigen;
             self.note_eigenvalue(&f, s);
-            self.info.rank = 1;
+            self.info.rank = usize::from(s > floor);
             return Ok(());
         }
         // Split off the exact null space (pivots at rounding level) by a pivoted Cholesky.
@@ -202,7 +205,9 @@ impl<T: Real, const K: usize> Factor<T, K> {
         let tol = T::lit(8.0) * T::lit(k as f64) * T::EPSILON * max_diag;
         let r = cholesky::pivoted(&mut self.l, k, &mut self.perm, tol);
         self.r = r;
-        self.info.rank = r;
+        self.info.rank = (0..r)
+            .filter(|&j| self.l[(j, j)] * self.l[(j, j)] > floor)
+            .count();
         if r == 0 {
             return Ok(());
         }
@@ -391,7 +396,7 @@ mod tests {
 
     fn check<const K: usize>(m: SMatrix<f64, K, K>, f: Spectral<f64>, v: [f64; K]) -> Mode {
         let mut fac = Factor::<f64, K>::new();
-        fac.compute(&m, K, f).unwrap();
+        fac.compute(&m, K, f, 0.0).unwrap();
         let got = fac.apply(&v);
         let want = reference_apply(&m, &f, &v);
         let scale = want.iter().fold(1.0_f64, |a, b| a.max(b.abs()));
