@@ -621,3 +621,63 @@ fn the_least_priority_level_reports_the_rank_of_its_projected_rows() {
     }
     assert_eq!(checked, 320);
 }
+
+#[test]
+fn every_level_reports_what_it_asked_for_and_achieved() {
+    // the report's rates against the level's data and `y` as it stands after the level, in
+    // plain f64 (requested ‖A ẋ‖, achieved ‖A J y‖, residual ‖A (ẋ - J y)‖), and its counts
+    use tpik::core::LevelKind;
+    let n = 9;
+    let mut nonzero = 0;
+    for seed in 0..60 {
+        let mut r = rng(20_300 + seed);
+        let mut levels = random_levels(&mut r, n, &[3, 2, 4], seed % 2 == 0);
+        let eq = [false, seed % 3 == 0, false];
+        if eq[1] {
+            levels[1].a = vec![0.7; 2];
+        }
+        for params in [icat_exact(1.0), paper_exact()] {
+            let mut s = Solver::<f64, 9>::new(params);
+            s.reset();
+            for (k, l) in levels.iter().enumerate() {
+                let rep = push(&mut s, l, eq[k]).unwrap();
+                let y = s.y();
+                let (mut req, mut ach, mut res, mut amax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+                for i in 0..l.a.len() {
+                    let jy: f64 = (0..n).map(|c| l.j[(i, c)] * y[c]).sum();
+                    let a = l.a[i];
+                    req += (a * l.x[i]).powi(2);
+                    ach += (a * jy).powi(2);
+                    res += (a * (l.x[i] - jy)).powi(2);
+                    amax = amax.max(a);
+                }
+                let close = |got: f64, want: f64| (got - want).abs() <= 1e-12 * want.max(1.0);
+                let ctx = format!("seed {seed} {:?} level {k}: {rep:?}", params.algorithm());
+                assert!(close(rep.requested, req.sqrt()), "{ctx}");
+                assert!(close(rep.achieved, ach.sqrt()), "{ctx}");
+                assert!(close(rep.residual, res.sqrt()), "{ctx}");
+                assert_eq!(rep.max_activation, amax, "{ctx}");
+                assert_eq!(rep.index, k, "{ctx}");
+                assert_eq!(rep.rows, l.a.len(), "{ctx}");
+                let active = l.a.iter().filter(|&&a| a > 0.0).count();
+                assert_eq!(rep.active_rows, active, "{ctx}");
+                assert_eq!(rep.skipped(), active == 0, "{ctx}");
+                let kind = if eq[k] {
+                    LevelKind::Equality
+                } else {
+                    LevelKind::Inequality
+                };
+                assert_eq!(rep.kind, kind, "{ctx}");
+                assert_eq!(s.reports()[k], rep, "{ctx}");
+                if res > 1e-6 && ach > 1e-6 {
+                    nonzero += 1;
+                }
+            }
+            let lp = s.least_priority(&SVector::repeat(1.0)).unwrap();
+            assert_eq!(lp.kind, LevelKind::LeastPriority);
+            assert_eq!((lp.index, lp.rows, lp.max_activation), (3, 9, 1.0));
+            assert_eq!(s.reports().len(), 4);
+        }
+    }
+    assert!(nonzero > 150, "{nonzero} levels with both rates non-zero");
+}
