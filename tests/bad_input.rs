@@ -253,3 +253,87 @@ fn too_many_levels_is_an_error() {
         Error::TooManyLevels { capacity: 2 }
     );
 }
+
+#[test]
+fn every_non_finite_input_is_named_by_every_entry_point() {
+    // a NaN or infinity in each input of each way to give a level: the error names the level,
+    // the input and its row and column (a later overflow check would only say "overflow")
+    use tpik::core::LevelRows;
+    let nonfinite = |level, input, row, col| Error::NonFinite {
+        level: Some(level),
+        input,
+        row,
+        col,
+    };
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        for params in [
+            Params::icat(1e-3, 1e-4, 1.0).unwrap(),
+            Params::paper(1e-3, 1e-4).unwrap(),
+        ] {
+            let mut s = Solver::<f64, 3>::new(params);
+            let first = SMatrix::<f64, 1, 3>::new(1.0, 0.0, 0.0);
+            let one = nalgebra::Vector1::new(1.0);
+            let start = |s: &mut Solver<f64, 3>| {
+                s.reset();
+                s.equality(&first, &one, 1.0).unwrap();
+            };
+            let j = SMatrix::<f64, 2, 3>::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+            let mut x = SVector::<f64, 2>::repeat(0.5);
+            x[1] = bad;
+            start(&mut s);
+            let e = s.level(&j, &SVector::repeat(1.0), &x).unwrap_err();
+            assert_eq!(e, nonfinite(1, Input::Reference, 1, 0));
+            start(&mut s);
+            let e = s.equality(&j, &x, 1.0).unwrap_err();
+            assert_eq!(e, nonfinite(1, Input::Reference, 1, 0));
+            let mut jb = j;
+            jb[(0, 2)] = bad;
+            start(&mut s);
+            let e = s.equality(&jb, &SVector::repeat(0.5), 1.0).unwrap_err();
+            assert_eq!(e, nonfinite(1, Input::Jacobian, 0, 2));
+            let mut rows = LevelRows::<f64, 3, 4>::new();
+            rows.push(&SVector::from([0.0, 1.0, 0.0]), 1.0, 0.5)
+                .unwrap();
+            rows.push(&SVector::from([0.0, 0.0, bad]), 1.0, 0.5)
+                .unwrap();
+            start(&mut s);
+            assert_eq!(
+                s.level_rows(&rows).unwrap_err(),
+                nonfinite(1, Input::Jacobian, 1, 2)
+            );
+            start(&mut s);
+            assert_eq!(
+                s.equality_rows(&rows, 1.0).unwrap_err(),
+                nonfinite(1, Input::Jacobian, 1, 2)
+            );
+            let mut rows = LevelRows::<f64, 3, 4>::new();
+            rows.push(&SVector::from([0.0, 1.0, 0.0]), 1.0, 0.5)
+                .unwrap();
+            rows.push(&SVector::from([0.0, 0.0, 1.0]), 1.0, bad)
+                .unwrap();
+            start(&mut s);
+            assert_eq!(
+                s.level_rows(&rows).unwrap_err(),
+                nonfinite(1, Input::Reference, 1, 0)
+            );
+            start(&mut s);
+            assert_eq!(
+                s.equality_rows(&rows, 1.0).unwrap_err(),
+                nonfinite(1, Input::Reference, 1, 0)
+            );
+            let mut w = SVector::<f64, 3>::repeat(1.0);
+            w[2] = bad;
+            start(&mut s);
+            assert_eq!(
+                s.least_priority(&w).unwrap_err(),
+                nonfinite(1, Input::Weights, 2, 0)
+            );
+            start(&mut s);
+            let e = s.equality(&j, &SVector::repeat(0.5), bad).unwrap_err();
+            assert_eq!(e, nonfinite(1, Input::Activation, 0, 0));
+            // and the solve stays failed with a safe y
+            assert_eq!(s.finish().unwrap_err(), e);
+            assert_eq!(*s.y(), SVector::<f64, 3>::zeros());
+        }
+    }
+}
