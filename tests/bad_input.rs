@@ -291,36 +291,20 @@ fn every_non_finite_input_is_named_by_every_entry_point() {
             start(&mut s);
             let e = s.equality(&jb, &SVector::repeat(0.5), 1.0).unwrap_err();
             assert_eq!(e, nonfinite(1, Input::Jacobian, 0, 2));
-            let mut rows = LevelRows::<f64, 3, 4>::new();
-            rows.push(&SVector::from([0.0, 1.0, 0.0]), 1.0, 0.5)
-                .unwrap();
-            rows.push(&SVector::from([0.0, 0.0, bad]), 1.0, 0.5)
-                .unwrap();
-            start(&mut s);
-            assert_eq!(
-                s.level_rows(&rows).unwrap_err(),
-                nonfinite(1, Input::Jacobian, 1, 2)
-            );
-            start(&mut s);
-            assert_eq!(
-                s.equality_rows(&rows, 1.0).unwrap_err(),
-                nonfinite(1, Input::Jacobian, 1, 2)
-            );
-            let mut rows = LevelRows::<f64, 3, 4>::new();
-            rows.push(&SVector::from([0.0, 1.0, 0.0]), 1.0, 0.5)
-                .unwrap();
-            rows.push(&SVector::from([0.0, 0.0, 1.0]), 1.0, bad)
-                .unwrap();
-            start(&mut s);
-            assert_eq!(
-                s.level_rows(&rows).unwrap_err(),
-                nonfinite(1, Input::Reference, 1, 0)
-            );
-            start(&mut s);
-            assert_eq!(
-                s.equality_rows(&rows, 1.0).unwrap_err(),
-                nonfinite(1, Input::Reference, 1, 0)
-            );
+            // run-time rows: the bad value in row 1's Jacobian, then in its reference
+            for (second, x, want) in [
+                ([0.0, 0.0, bad], 0.5, nonfinite(1, Input::Jacobian, 1, 2)),
+                ([0.0, 0.0, 1.0], bad, nonfinite(1, Input::Reference, 1, 0)),
+            ] {
+                let mut rows = LevelRows::<f64, 3, 4>::new();
+                rows.push(&SVector::from([0.0, 1.0, 0.0]), 1.0, 0.5)
+                    .unwrap();
+                rows.push(&SVector::from(second), 1.0, x).unwrap();
+                start(&mut s);
+                assert_eq!(s.level_rows(&rows).unwrap_err(), want);
+                start(&mut s);
+                assert_eq!(s.equality_rows(&rows, 1.0).unwrap_err(), want);
+            }
             let mut w = SVector::<f64, 3>::repeat(1.0);
             w[2] = bad;
             start(&mut s);

@@ -60,7 +60,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         // X̃#I u = B̃ᵀ g(B̃B̃ᵀ) (a^{3/2} ⊙ u), from one factorization of size min(m, d)
         scratch
             .rows
-            .factor_rows(bt, m, d, spectral, work.scale(true))?;
+            .factor_rows(bt, m, d, spectral, work.noise_floor(true))?;
         let mut info = scratch.rows.factor.info;
         let pinv = &scratch.rows;
         let xi_times = |u: &[T; R]| pinv.pinv(bt, m, d, &times(&a32, u, m));

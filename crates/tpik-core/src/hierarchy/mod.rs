@@ -138,16 +138,15 @@ pub(crate) struct RowPinv<T, const N: usize> {
 impl<T: Real, const N: usize> RowPinv<T, N> {
     /// Factorizes `f` of the Gram matrix of the `m` rows `xt = Xᵀ` (coordinates, `d` long):
     /// `X Xᵀ` when `m ≤ d`, else `XᵀX`, so that [`pinv`](Self::pinv) applies
-    /// `Xᵀ f(XXᵀ) = f(XᵀX) Xᵀ` with one factorization of size `min(m, d) ≤ N`. `scale` is
-    /// the rows' squared norm before the projection ([`Work::scale`]): the rank counts the
-    /// directions above rounding noise of it.
+    /// `Xᵀ f(XXᵀ) = f(XᵀX) Xᵀ` with one factorization of size `min(m, d) ≤ N`. The rank
+    /// counts the directions above `floor` ([`Work::noise_floor`]).
     pub(crate) fn factor_rows<const M: usize>(
         &mut self,
         xt: &SMatrix<T, N, M>,
         m: usize,
         d: usize,
         f: Spectral<T>,
-        scale: T,
+        floor: T,
     ) -> core::result::Result<(), Fail> {
         let k = if m <= d {
             gram_rows_into(xt, m, &mut self.gram);
@@ -156,8 +155,7 @@ impl<T: Real, const N: usize> RowPinv<T, N> {
             gram_cols_into(xt, m, d, &mut self.gram);
             d
         };
-        let eps = T::lit(state::NEW_DIRECTION) * T::EPSILON;
-        self.factor.compute(&self.gram, k, f, eps * eps * scale)
+        self.factor.compute(&self.gram, k, f, floor)
     }
 
     /// `Xᵀ f(XXᵀ) u` for the rows last given to [`factor_rows`](Self::factor_rows).

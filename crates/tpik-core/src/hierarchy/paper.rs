@@ -14,6 +14,7 @@
 
 use nalgebra::SVector;
 
+use super::state::noise;
 use super::{Solver, Step};
 use crate::linalg::dense::{axpy, col, col_mut, dot};
 use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
@@ -33,9 +34,6 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         let reg = params.reg;
         let mut info = FactorInfo::none();
         let mut sat = T::one();
-        // a projected row at rounding noise of the row itself adds no rank (as in `Work::scale`)
-        let eps = T::lit(super::state::NEW_DIRECTION) * T::EPSILON;
-        let tiny = eps * eps;
         for i in 0..lv.m {
             let a = lv.a[i];
             // ĥ = h Q, with Q as the rows before this one left it
@@ -45,7 +43,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
                 return Err(Fail::Overflow);
             }
             let h = col(&rows.jt, i);
-            if s > tiny * dot(h, h) {
+            if s > noise(dot(h, h)) {
                 info.rank += 1;
             }
             let p = reg.penalty(a * a * s);
@@ -100,7 +98,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             m,
             d,
             Spectral::Paper(params.reg, alpha),
-            work.scale(false),
+            work.noise_floor(false),
         )?;
         let pinv = &scratch.rows;
         let pinv_times = |u: &[T; R]| pinv.pinv(xt, m, d, u);

@@ -15,7 +15,13 @@ use crate::scalar::Real;
 /// Relative residual, in units of the scalar's epsilon, below which a row adds no new
 /// direction to `Z` (rounding level: a row in `span(Z)` leaves a few epsilons after two
 /// Gram-Schmidt passes; 64ε is 1.4e-14 in f64).
-pub(crate) const NEW_DIRECTION: f64 = 64.0;
+const NEW_DIRECTION: f64 = 64.0;
+
+/// The rounding noise of a squared norm: `(64ε)² · squared_norm` ([`NEW_DIRECTION`]).
+pub(crate) fn noise<T: Real>(squared_norm: T) -> T {
+    let eps = T::lit(NEW_DIRECTION) * T::EPSILON;
+    eps * eps * squared_norm
+}
 
 /// The solver's preallocated workspace for one level (capacity `R` rows, nothing zeroed per
 /// call: only the leading `m` columns are written and read).
@@ -105,10 +111,10 @@ impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
         Ok(())
     }
 
-    /// The largest squared norm of the level's rows in coordinates before the projection by
-    /// `Q` (times the activation when `weighted`, as iCAT's `B̃ = A^½ X̃`): projected rows at
-    /// [`NEW_DIRECTION`] epsilons of it are rounding noise.
-    pub(crate) fn scale(&self, weighted: bool) -> T {
+    /// The rounding [`noise`] of the largest squared norm of the level's rows in coordinates
+    /// before the projection by `Q` (times the activation when `weighted`, as iCAT's
+    /// `B̃ = A^½ X̃`): projected directions below it add no rank.
+    pub(crate) fn noise_floor(&self, weighted: bool) -> T {
         let mut s = T::zero();
         for i in 0..self.m {
             let c = col(&self.jc, i);
@@ -117,7 +123,7 @@ impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
                 s = n;
             }
         }
-        s
+        noise(s)
     }
 
     /// The rows `w_i e_iᵀ` of a least-priority level `min ‖diag(w) y‖²` (zero weights dropped).
