@@ -622,6 +622,66 @@ fn the_least_priority_level_reports_the_rank_of_its_projected_rows() {
     assert_eq!(checked, 320);
 }
 
+/// The rank of `rows · Q`, `Q` the exact projector onto what `above` leaves free, counted
+/// relative to the largest singular value of `rows` itself (faer's SVDs).
+fn projected_rank(above: &faer::Mat<f64>, rows: &faer::Mat<f64>) -> usize {
+    let n = rows.ncols();
+    let svd = above.svd().unwrap();
+    let (s, v) = (svd.S().column_vector(), svd.V());
+    let mut q = faer::Mat::<f64>::identity(n, n);
+    for k in 0..s.nrows() {
+        if s[k] > 1e-9 * s[0] {
+            q -= v.col(k) * v.col(k).transpose();
+        }
+    }
+    let top = rows.singular_values().unwrap()[0];
+    let projected = rows * &q;
+    let sv = projected.singular_values().unwrap();
+    sv.iter().filter(|&&v| v > 1e-11 * top).count()
+}
+
+#[test]
+fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
+    // level 2's rows are combinations of level 1's plus δ·(random rows): for δ = 0 they add no
+    // direction (rank 0: what is left after the projection is rounding noise), for δ = 3e-8
+    // they add 2, tiny but far above rounding. The count must not depend on the level's
+    // scale (1e-6 to 1e6), in either form.
+    let n = 9;
+    let mut checked = 0;
+    for seed in 0..20 {
+        let mut r = rng(20_200 + seed);
+        let above = random_mat(&mut r, 2, n);
+        let (c, e) = (random_mat(&mut r, 2, 2), random_mat(&mut r, 2, n));
+        for (delta, want) in [(0.0, 0), (3e-8, 2)] {
+            for scale in [1e-6, 1.0, 1e6] {
+                let rows = (&c * &above + &e * faer::Scale(delta)) * faer::Scale(scale);
+                assert_eq!(projected_rank(&above, &rows), want, "seed {seed} δ {delta}");
+                let levels = [
+                    Level {
+                        j: above.clone(),
+                        a: vec![1.0; 2],
+                        x: random_vec(&mut r, 2, 1.0),
+                    },
+                    Level {
+                        j: rows,
+                        a: vec![1.0; 2],
+                        x: random_vec(&mut r, 2, scale),
+                    },
+                ];
+                for params in [icat_exact(1.0), paper_exact()] {
+                    let mut s = Solver::<f64, 9>::new(params);
+                    tpik_solve(&mut s, &levels, &[false; 2], None).unwrap();
+                    let ctx = format!("seed {seed} δ {delta} scale {scale} {:?}", params.algorithm());
+                    assert_eq!(s.reports()[0].rank, 2, "{ctx}");
+                    assert_eq!(s.reports()[1].rank, want, "{ctx}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(checked, 240);
+}
+
 #[test]
 fn every_level_reports_what_it_asked_for_and_achieved() {
     // the report's rates against the level's data and `y` as it stands after the level, in
