@@ -645,7 +645,7 @@ fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
     // level 2's rows are combinations of level 1's plus δ·(random rows): for δ = 0 they add no
     // direction (rank 0: what is left after the projection is rounding noise), for δ = 3e-8
     // they add 2, tiny but far above rounding. The count must not depend on the level's
-    // scale (1e-6 to 1e6), in either form.
+    // scale (1e-8 to 1e6) or activation (1 or 1e-7), in either form.
     let n = 9;
     let mut checked = 0;
     for seed in 0..20 {
@@ -653,7 +653,10 @@ fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
         let above = random_mat(&mut r, 2, n);
         let (c, e) = (random_mat(&mut r, 2, 2), random_mat(&mut r, 2, n));
         for (delta, want) in [(0.0, 0), (3e-8, 2)] {
-            for scale in [1e-6, 1.0, 1e6] {
+            for (scale, act) in [1e-8, 1.0, 1e6]
+                .into_iter()
+                .flat_map(|s| [(s, 1.0), (s, 1e-7)])
+            {
                 let rows = (&c * &above + &e * faer::Scale(delta)) * faer::Scale(scale);
                 assert_eq!(projected_rank(&above, &rows), want, "seed {seed} δ {delta}");
                 let levels = [
@@ -664,14 +667,17 @@ fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
                     },
                     Level {
                         j: rows,
-                        a: vec![1.0; 2],
+                        a: vec![act; 2],
                         x: random_vec(&mut r, 2, scale),
                     },
                 ];
                 for params in [icat_exact(1.0), paper_exact()] {
                     let mut s = Solver::<f64, 9>::new(params);
                     tpik_solve(&mut s, &levels, &[false; 2], None).unwrap();
-                    let ctx = format!("seed {seed} δ {delta} scale {scale} {:?}", params.algorithm());
+                    let ctx = format!(
+                        "seed {seed} δ {delta} scale {scale} activation {act} {:?}",
+                        params.algorithm()
+                    );
                     assert_eq!(s.reports()[0].rank, 2, "{ctx}");
                     assert_eq!(s.reports()[1].rank, want, "{ctx}");
                     checked += 1;
@@ -679,7 +685,7 @@ fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
             }
         }
     }
-    assert_eq!(checked, 240);
+    assert_eq!(checked, 480);
 }
 
 #[test]
