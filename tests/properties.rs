@@ -688,6 +688,118 @@ fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
     assert_eq!(checked, 480);
 }
 
+/// Counts and the largest penalty of the values `s` in the bell; iCAT drops `s <= 1e-8`.
+fn bell_count(values: &[f64], icat: bool, th: f64, lambda: f64) -> (usize, f64) {
+    let (mut n, mut most) = (0, 0.0f64);
+    for &s in values {
+        let p = raised_cosine(s, th, lambda);
+        if p > 0.0 && !(icat && s <= 1e-8) {
+            n += 1;
+            most = most.max(p);
+        }
+    }
+    (n, most)
+}
+
+/// What each level's bell regularized, from the dense recursions of tests/common: iCAT's
+/// eigenvalues of `XᵀAX` (X#I) and, below the first constraining level, of
+/// `XᵀAX + η(I-Q)ᵀ(I-Q)` (X#Q); the paper's form each row's `α²‖hQ‖²` and an equality level's
+/// `α²·eig(XXᵀ)`.
+fn bell_reference(
+    levels: &[Level],
+    eq: &[bool],
+    icat: bool,
+    bell: (f64, f64, f64),
+) -> Vec<(usize, f64)> {
+    let (lambda, th, eta) = bell;
+    let n = levels[0].j.ncols();
+    let eye = faer::Mat::<f64>::identity(n, n);
+    let (mut q, mut rho) = (eye.clone(), faer::Mat::<f64>::zeros(n, 1));
+    let mut constrained = false;
+    let mut out = vec![];
+    for (l, &eq) in levels.iter().zip(eq) {
+        if l.a.iter().all(|&a| a == 0.0) {
+            out.push((0, 0.0)); // skipped: nothing factorized
+            continue;
+        }
+        let x = &l.j * &q;
+        let mut values = vec![];
+        if icat {
+            let a = faer::Mat::from_fn(
+                l.a.len(),
+                l.a.len(),
+                |i, j| if i == j { l.a[i] } else { 0.0 },
+            );
+            let m1 = x.transpose() * &a * &x;
+            values.extend(m1.singular_values().unwrap());
+            if constrained {
+                let iq = &eye - &q;
+                let m2 = &m1 + iq.transpose() * &iq * faer::Scale(eta);
+                values.extend(m2.singular_values().unwrap());
+            }
+            icat_level(l, &mut q, &mut rho, lambda, th, eta);
+        } else if eq {
+            let alpha2 = l.a[0] * l.a[0];
+            let sv = (&x * x.transpose()).singular_values().unwrap();
+            values.extend(sv.iter().map(|v| alpha2 * v));
+            paper_level(l, false, &mut q, &mut rho, lambda, th);
+        } else {
+            for row in split_rows(std::slice::from_ref(l)) {
+                if row.a[0] > 0.0 {
+                    values.push(row.a[0] * row.a[0] * (&row.j * &q).squared_norm_l2());
+                }
+                paper_level(&row, true, &mut q, &mut rho, lambda, th);
+            }
+        }
+        constrained = true;
+        out.push(bell_count(&values, icat, th, lambda));
+    }
+    out
+}
+
+#[test]
+fn every_level_reports_the_directions_its_bell_regularized() {
+    // a wide bell (eigenvalues up to 0.5 regularized), random activations, an equality level
+    // every other seed (full row rank: 3 + 2 + 4 rows on 9 DOF), against bell_reference
+    let bell = (0.01, 0.5, 1.0);
+    let (mut counted, mut levels_in_bell) = (0, 0);
+    for seed in 0..60 {
+        let mut r = rng(20_400 + seed);
+        let mut levels = random_levels(&mut r, 9, &[3, 2, 4], false);
+        let eq = [false, seed % 2 == 0, false];
+        if eq[1] {
+            levels[1].a = vec![0.4 + 0.1 * (seed % 5) as f64; 2];
+        }
+        for icat in [true, false] {
+            let params = if icat {
+                Params::icat(bell.0, bell.1, bell.2).unwrap()
+            } else {
+                Params::paper(bell.0, bell.1).unwrap()
+            };
+            let mut s = Solver::<f64, 9>::new(params);
+            tpik_solve(&mut s, &levels, &eq, None).unwrap();
+            for (k, (want, most)) in bell_reference(&levels, &eq, icat, bell)
+                .into_iter()
+                .enumerate()
+            {
+                let rep = s.reports()[k];
+                let ctx = format!("seed {seed} iCAT {icat} level {k}: {rep:?}");
+                assert_eq!(rep.regularized, want, "{ctx}");
+                assert!(
+                    (rep.max_penalty - most).abs() <= 1e-9 * bell.0,
+                    "{ctx}: want {most}"
+                );
+                counted += want;
+                levels_in_bell += usize::from(want > 0);
+            }
+        }
+    }
+    assert!(
+        counted > 400 && levels_in_bell > 200,
+        "{counted} directions, {levels_in_bell} levels"
+    );
+}
+
 #[test]
 fn every_level_reports_what_it_asked_for_and_achieved() {
     // the report's rates against the level's data and `y` as it stands after the level, in

@@ -63,7 +63,8 @@ pub fn random_levels(rng: &mut ChaCha8Rng, n: usize, sizes: &[usize], binary: bo
         .collect()
 }
 
-fn raised_cosine(s: f64, th: f64, lambda: f64) -> f64 {
+/// The bell `p(s)` of REFERENCE §1.2: `λ(½cos(πs/th) + ½)` on `[0, th]`, zero above.
+pub fn raised_cosine(s: f64, th: f64, lambda: f64) -> f64 {
     let s = s.abs();
     if s <= th {
         lambda * (0.5 * (s / th * std::f64::consts::PI).cos() + 0.5)
