@@ -348,6 +348,22 @@ mod tests {
     }
 
     #[test]
+    fn a_band_of_zero_or_negative_width_is_named() {
+        for band in [0.0, -0.1, f64::NAN] {
+            for got in [
+                Inequality::at_most(1.0_f64, band),
+                Inequality::at_least(1.0, band),
+                Inequality::between(0.0, 1.0, band),
+            ] {
+                match got {
+                    Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "band"),
+                    other => panic!("band {band}: {other:?}"),
+                }
+            }
+        }
+    }
+
+    #[test]
     fn between_uses_nearest_band() {
         let ineq = Inequality::between(0.0_f64, 1.0, 0.1).unwrap();
         assert_eq!(ineq.activation(0.5).unwrap(), 0.0);
