@@ -5,15 +5,15 @@
 mod common;
 
 use common::perturbed;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tpik::core::LevelRows;
 use tpik::core::model::urdf;
 use tpik::core::model::{Kinematics, ManipulabilityRows, Model};
 use tpik::core::tasks::{
-    Altitude, CameraCentering, Context, HorizontalDistance, JointLimits, ManipulabilityTask, Task,
-    Tilt,
+    Altitude, ArmPosture, CameraCentering, Context, HorizontalDistance, JointLimits,
+    ManipulabilityTask, Task, Tilt, VehicleHeading,
 };
 
 const N: usize = 13;
@@ -148,4 +148,258 @@ fn joint_limit_rows_select_their_joint_and_push_inwards() {
         }
     }
     assert!(state.activation > 0.8);
+}
+
+/// The decreasing raised-cosine bell of REFERENCE §1.2, written out.
+fn bell_down(s: f64, x0: f64, x1: f64) -> f64 {
+    if s <= x0 {
+        1.0
+    } else if s >= x1 {
+        0.0
+    } else {
+        0.5 * (std::f64::consts::PI * (s - x0) / (x1 - x0)).cos() + 0.5
+    }
+}
+
+/// A window `σₘ ≤ σ ≤ σᴹ` with bands inside each bound (`None` for an absent bound): its
+/// activation and the reference rate of eq. (10), each written out from the paper.
+struct Window {
+    min: Option<f64>,
+    max: Option<f64>,
+    band: f64,
+}
+
+impl Window {
+    fn activation(&self, s: f64) -> f64 {
+        let lo = self.min.map_or(0.0, |m| bell_down(s, m, m + self.band));
+        let hi = self
+            .max
+            .map_or(0.0, |m| 1.0 - bell_down(s, m - self.band, m));
+        lo + hi
+    }
+
+    fn reference(&self, s: f64, gain: f64) -> f64 {
+        match (
+            self.min.map(|m| m + self.band),
+            self.max.map(|m| m - self.band),
+        ) {
+            (Some(lo), _) if s < lo => -gain * (s - lo),
+            (_, Some(hi)) if s > hi => -gain * (s - hi),
+            _ => 0.0,
+        }
+    }
+}
+
+fn write_all(
+    task: &dyn Task<f64, N, F>,
+    ctx: &Context<'_, f64, N, F>,
+) -> (tpik::core::tasks::TaskState<f64>, Vec<(Vec<f64>, f64, f64)>) {
+    let mut rows = LevelRows::<f64, N, 8>::new();
+    let state = task.write(ctx, &mut rows).unwrap();
+    assert_eq!(rows.len(), task.rows());
+    let rows = (0..rows.len())
+        .map(|i| {
+            let (j, a, x) = rows.row(i).unwrap();
+            (j.to_vec(), a, x)
+        })
+        .collect();
+    (state, rows)
+}
+
+#[test]
+fn every_task_s_variable_activation_and_reference_follow_its_definition() {
+    // σ computed here from the frames' poses (the geometry of section 3.1), the activation and
+    // reference from the window written out above, on random states of the TRIDENT model whose
+    // variables sweep every band; equality tasks' references are -γ times their error
+    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let camera = names.frame("camera").unwrap();
+    let ee = names.frame("end_effector").unwrap();
+    let gain = 0.7;
+    let cam = CameraCentering::new(&model, camera, 0.8, 0.5, gain).unwrap();
+    let dist = HorizontalDistance::new(&model, camera, 3.0, 2.0, gain).unwrap();
+    let alt = Altitude::new(&model, camera, 1.5, 4.5, 1.0, gain).unwrap();
+    let tilt = Tilt::new(0.35, 0.25, gain).unwrap();
+    let manip =
+        ManipulabilityTask::new(&model, ee, ManipulabilityRows::Full, 0.02, 0.06, gain).unwrap();
+    let limits = JointLimits::new(&model, 0.3, gain).unwrap();
+    let yaw_goal = 2.5;
+    let heading = VehicleHeading::new(yaw_goal, gain).unwrap();
+    let posture_ref: Vec<f64> = (0..7).map(|j| 0.1 * j as f64 - 0.2).collect();
+    let posture = ArmPosture::new(&posture_ref, gain).unwrap();
+    let mut in_band = [0usize; 6];
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for case in 0..200 {
+        let q: Vec<f64> = (0..7)
+            .map(|j| {
+                let l = model.limits(j).unwrap();
+                rng.random_range(l.lower..l.upper)
+            })
+            .collect();
+        let pose = Isometry3::from_parts(
+            Translation3::new(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-3.5..-0.5),
+            ),
+            UnitQuaternion::from_euler_angles(
+                rng.random_range(-0.6..0.6),
+                rng.random_range(-0.6..0.6),
+                rng.random_range(-3.1..3.1),
+            ),
+        );
+        let object = Isometry3::translation(
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-3.0..3.0),
+            -5.0,
+        );
+        let mut kin = Kinematics::<f64, N, F>::new();
+        kin.update(&model, &q, &pose).unwrap();
+        let ctx = Context {
+            model: &model,
+            kinematics: &kin,
+            object: &object,
+        };
+        let c = kin.pose(camera);
+        let to_object = object.translation.vector - c.translation.vector;
+        let axis = c.rotation * Vector3::z();
+        let up = pose.rotation * Vector3::z();
+        let jac = kin.jacobian(&model, ee).unwrap();
+        let arm = faer::Mat::from_fn(6, 7, |r, k| jac[(r, k)]);
+        let mu = (&arm * arm.transpose()).determinant().sqrt();
+        let scalar: [(&str, &dyn Task<f64, N, F>, f64, Window); 5] = [
+            (
+                "camera",
+                &cam,
+                (axis.dot(&to_object) / to_object.norm())
+                    .clamp(-1.0, 1.0)
+                    .acos(),
+                Window {
+                    min: None,
+                    max: Some(0.8),
+                    band: 0.5,
+                },
+            ),
+            (
+                "distance",
+                &dist,
+                to_object.xy().norm(),
+                Window {
+                    min: None,
+                    max: Some(3.0),
+                    band: 2.0,
+                },
+            ),
+            (
+                "altitude",
+                &alt,
+                to_object.z.abs(),
+                Window {
+                    min: Some(1.5),
+                    max: Some(4.5),
+                    band: 1.0,
+                },
+            ),
+            (
+                "tilt",
+                &tilt,
+                up.z.clamp(-1.0, 1.0).acos(),
+                Window {
+                    min: None,
+                    max: Some(0.35),
+                    band: 0.25,
+                },
+            ),
+            (
+                "manipulability",
+                &manip,
+                mu,
+                Window {
+                    min: Some(0.02),
+                    max: None,
+                    band: 0.06,
+                },
+            ),
+        ];
+        for (k, (name, task, sigma, window)) in scalar.iter().enumerate() {
+            let ctx_name = format!("case {case} {name}");
+            assert!(!task.is_equality(), "{ctx_name}");
+            let (state, rows) = write_all(*task, &ctx);
+            let (_, a, x) = rows[0];
+            assert!(
+                (state.value - sigma).abs() < 1e-9,
+                "{ctx_name}: σ {} vs {sigma}",
+                state.value
+            );
+            let want_a = window.activation(*sigma);
+            assert!((a - want_a).abs() < 1e-9, "{ctx_name}: α {a} vs {want_a}");
+            assert_eq!(state.activation, a, "{ctx_name}");
+            let mut want_x = window.reference(*sigma, gain);
+            if *name == "manipulability" {
+                want_x /= sigma; // its row is written for ln μ
+            }
+            assert!(
+                (x - want_x).abs() < 1e-9 * want_x.abs().max(1.0),
+                "{ctx_name}: {x} vs {want_x}"
+            );
+            in_band[k] += usize::from(want_a > 0.0 && want_a < 1.0);
+        }
+        // joint limits: one row per joint, the most active joint's angle as the variable
+        let (state, rows) = write_all(&limits, &ctx);
+        let mut most = (0.0, 0.0);
+        for (j, (row, a, x)) in rows.iter().enumerate() {
+            let l = model.limits(j).unwrap();
+            let w = Window {
+                min: Some(l.lower),
+                max: Some(l.upper),
+                band: 0.3,
+            };
+            assert_eq!(row[j], 1.0, "case {case} joint {j}");
+            assert!(
+                (a - w.activation(q[j])).abs() < 1e-12,
+                "case {case} joint {j}"
+            );
+            assert!(
+                (x - w.reference(q[j], gain)).abs() < 1e-12,
+                "case {case} joint {j}"
+            );
+            if *a > most.0 {
+                most = (*a, q[j]);
+            }
+            in_band[5] += usize::from(*a > 0.0 && *a < 1.0);
+        }
+        assert_eq!(
+            (state.activation, state.value),
+            most,
+            "case {case} joint limits"
+        );
+        // heading: the yaw error wrapped to [-π, π), activation 1
+        let x_axis = pose.rotation * Vector3::x();
+        let mut e = yaw_goal - x_axis.y.atan2(x_axis.x);
+        while e >= std::f64::consts::PI {
+            e -= 2.0 * std::f64::consts::PI;
+        }
+        while e < -std::f64::consts::PI {
+            e += 2.0 * std::f64::consts::PI;
+        }
+        let (state, rows) = write_all(&heading, &ctx);
+        assert!(Task::<f64, N, F>::is_equality(&heading));
+        assert!((rows[0].2 - gain * e).abs() < 1e-12, "case {case} heading");
+        assert_eq!(rows[0].1, 1.0);
+        assert!((state.value - e.abs()).abs() < 1e-12 && state.activation == 1.0);
+        // posture: each joint driven to its reference
+        let (state, rows) = write_all(&posture, &ctx);
+        assert!(Task::<f64, N, F>::is_equality(&posture));
+        let mut sq = 0.0;
+        for (j, (row, a, x)) in rows.iter().enumerate() {
+            let err = posture_ref[j] - q[j];
+            sq += err * err;
+            assert_eq!((row[j], *a), (1.0, 1.0), "case {case} posture {j}");
+            assert!((x - gain * err).abs() < 1e-12, "case {case} posture {j}");
+        }
+        assert!((state.value - sq.sqrt()).abs() < 1e-12 && state.activation == 1.0);
+    }
+    assert!(
+        in_band.iter().all(|&n| n >= 10),
+        "states in each band: {in_band:?}"
+    );
 }
