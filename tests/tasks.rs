@@ -13,7 +13,7 @@ use tpik::core::model::urdf;
 use tpik::core::model::{Kinematics, ManipulabilityRows, Model};
 use tpik::core::tasks::{
     Altitude, ArmPosture, CameraCentering, Context, HorizontalDistance, JointLimits,
-    ManipulabilityTask, Task, Tilt, VehicleHeading,
+    ManipulabilityTask, Task, TaskState, Tilt, VehicleHeading,
 };
 
 const N: usize = 13;
@@ -190,10 +190,13 @@ impl Window {
     }
 }
 
+/// One written row: the Jacobian row, its activation and reference.
+type Row = (Vec<f64>, f64, f64);
+
 fn write_all(
     task: &dyn Task<f64, N, F>,
     ctx: &Context<'_, f64, N, F>,
-) -> (tpik::core::tasks::TaskState<f64>, Vec<(Vec<f64>, f64, f64)>) {
+) -> (TaskState<f64>, Vec<Row>) {
     let mut rows = LevelRows::<f64, N, 8>::new();
     let state = task.write(ctx, &mut rows).unwrap();
     assert_eq!(rows.len(), task.rows());
