@@ -688,6 +688,38 @@ fn a_level_almost_inside_the_span_above_keeps_its_rank_at_every_scale() {
     assert_eq!(checked, 480);
 }
 
+#[test]
+fn a_zero_row_adds_no_rank() {
+    // a task at its singularity writes a zero row (the camera looking straight at the object):
+    // active, but no direction, in either form, alone or beside a real row
+    for params in [icat_exact(1.0), paper_exact()] {
+        let mut r = rng(20_250);
+        let row = random_mat(&mut r, 1, 9);
+        for (j, want) in [
+            (faer::Mat::<f64>::zeros(1, 9), 0),
+            (
+                faer::Mat::from_fn(2, 9, |i, c| if i == 0 { 0.0 } else { row[(0, c)] }),
+                1,
+            ),
+        ] {
+            let m = j.nrows();
+            let level = Level {
+                j,
+                a: vec![0.8; m],
+                x: vec![0.5; m],
+            };
+            let mut s = Solver::<f64, 9>::new(params);
+            tpik_solve(&mut s, &[level], &[false], None).unwrap();
+            assert_eq!(
+                s.reports()[0].rank,
+                want,
+                "{:?}, {m} rows",
+                params.algorithm()
+            );
+        }
+    }
+}
+
 /// Counts and the largest penalty of the values `s` in the bell; iCAT drops `s <= 1e-8`.
 fn bell_count(values: &[f64], icat: bool, th: f64, lambda: f64) -> (usize, f64) {
     let (mut n, mut most) = (0, 0.0f64);
