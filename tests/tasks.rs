@@ -39,6 +39,49 @@ fn eval(
     (state.value, rows.row(0).unwrap().0.to_vec())
 }
 
+/// How far [`random_state`] spreads a state: joint angles `margin` inside their limits, the
+/// vehicle within `reach` of the origin horizontally at a depth in `depth`, rolled and
+/// pitched up to `tilt` and turned up to `yaw`; the object within 3 m on the floor at -5 m.
+struct Spread {
+    margin: f64,
+    reach: f64,
+    depth: (f64, f64),
+    tilt: f64,
+    yaw: f64,
+}
+
+/// A random state of the TRIDENT model: joint angles, the vehicle's pose, the object's.
+fn random_state(
+    rng: &mut ChaCha8Rng,
+    model: &Model<f64, N, F>,
+    s: Spread,
+) -> (Vec<f64>, Isometry3<f64>, Isometry3<f64>) {
+    let q = (0..7)
+        .map(|j| {
+            let l = model.limits(j).unwrap();
+            rng.random_range(l.lower + s.margin..l.upper - s.margin)
+        })
+        .collect();
+    let pose = Isometry3::from_parts(
+        Translation3::new(
+            rng.random_range(-s.reach..s.reach),
+            rng.random_range(-s.reach..s.reach),
+            rng.random_range(s.depth.0..s.depth.1),
+        ),
+        UnitQuaternion::from_euler_angles(
+            rng.random_range(-s.tilt..s.tilt),
+            rng.random_range(-s.tilt..s.tilt),
+            rng.random_range(-s.yaw..s.yaw),
+        ),
+    );
+    let object = Isometry3::translation(
+        rng.random_range(-3.0..3.0),
+        rng.random_range(-3.0..3.0),
+        -5.0,
+    );
+    (q, pose, object)
+}
+
 #[test]
 fn scalar_task_rows_are_the_derivatives_of_their_variables() {
     let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
@@ -68,28 +111,16 @@ fn scalar_task_rows_are_the_derivatives_of_their_variables() {
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for case in 0..30 {
-        let q: Vec<f64> = (0..7)
-            .map(|j| {
-                let l = model.limits(j).unwrap();
-                rng.random_range(l.lower + 0.1..l.upper - 0.1)
-            })
-            .collect();
-        let pose = Isometry3::from_parts(
-            Translation3::new(
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-3.0..-1.0),
-            ),
-            UnitQuaternion::from_euler_angles(
-                rng.random_range(-0.4..0.4),
-                rng.random_range(-0.4..0.4),
-                rng.random_range(-3.0..3.0),
-            ),
-        );
-        let object = Isometry3::translation(
-            rng.random_range(-3.0..3.0),
-            rng.random_range(-3.0..3.0),
-            -5.0,
+        let (q, pose, object) = random_state(
+            &mut rng,
+            &model,
+            Spread {
+                margin: 0.1,
+                reach: 2.0,
+                depth: (-3.0, -1.0),
+                tilt: 0.4,
+                yaw: 3.0,
+            },
         );
         for (name, task) in &tasks {
             let (value, mut row) = eval(task.as_ref(), &model, &q, &pose, &object);
@@ -232,28 +263,16 @@ fn every_task_s_variable_activation_and_reference_follow_its_definition() {
     let mut in_band = [0usize; 6];
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for case in 0..200 {
-        let q: Vec<f64> = (0..7)
-            .map(|j| {
-                let l = model.limits(j).unwrap();
-                rng.random_range(l.lower..l.upper)
-            })
-            .collect();
-        let pose = Isometry3::from_parts(
-            Translation3::new(
-                rng.random_range(-3.0..3.0),
-                rng.random_range(-3.0..3.0),
-                rng.random_range(-3.5..-0.5),
-            ),
-            UnitQuaternion::from_euler_angles(
-                rng.random_range(-0.6..0.6),
-                rng.random_range(-0.6..0.6),
-                rng.random_range(-3.1..3.1),
-            ),
-        );
-        let object = Isometry3::translation(
-            rng.random_range(-3.0..3.0),
-            rng.random_range(-3.0..3.0),
-            -5.0,
+        let (q, pose, object) = random_state(
+            &mut rng,
+            &model,
+            Spread {
+                margin: 0.0,
+                reach: 3.0,
+                depth: (-3.5, -0.5),
+                tilt: 0.6,
+                yaw: 3.1,
+            },
         );
         let mut kin = Kinematics::<f64, N, F>::new();
         kin.update(&model, &q, &pose).unwrap();

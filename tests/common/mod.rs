@@ -73,7 +73,8 @@ pub fn raised_cosine(s: f64, th: f64, lambda: f64) -> f64 {
     }
 }
 
-fn diag(v: &[f64]) -> Mat<f64> {
+/// The diagonal matrix of `v`.
+pub fn diag(v: &[f64]) -> Mat<f64> {
     Mat::from_fn(v.len(), v.len(), |i, j| if i == j { v[i] } else { 0.0 })
 }
 
