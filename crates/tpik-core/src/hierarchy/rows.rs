@@ -100,3 +100,61 @@ impl<T: Real, const N: usize, const R: usize> LevelRows<T, N, R> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(v: f64) -> SVector<f64, 3> {
+        SVector::from([v, 2.0 * v, 3.0 * v])
+    }
+
+    #[test]
+    fn rows_fill_to_capacity_and_a_row_beyond_it_is_named() {
+        let mut rows = LevelRows::<f64, 3, 2>::new();
+        assert!(rows.is_empty());
+        rows.push(&row(1.0), 0.5, 0.1).unwrap();
+        assert!(!rows.is_empty());
+        rows.push(&row(2.0), 1.0, 0.2).unwrap();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(
+            rows.push(&row(3.0), 1.0, 0.3),
+            Err(Error::TooManyRows { capacity: 2 })
+        );
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows.row(1), Some((&[2.0, 4.0, 6.0][..], 1.0, 0.2)));
+        assert_eq!(rows.row(2), None);
+        rows.clear();
+        assert!(rows.is_empty());
+        assert_eq!(rows.row(0), None);
+    }
+
+    #[test]
+    fn a_block_that_fits_exactly_is_kept_and_one_that_overflows_is_named_and_kept_out() {
+        let j = SMatrix::<f64, 2, 3>::new(1.0, 2.0, 3.0, 4.0, 5.0, 6.0);
+        let a = SVector::from([0.25, 0.75]);
+        let x = SVector::from([-1.0, 1.0]);
+        let mut rows = LevelRows::<f64, 3, 3>::new();
+        rows.push(&row(1.0), 1.0, 0.0).unwrap();
+        rows.push_block(&j, &a, &x).unwrap();
+        assert_eq!(rows.len(), 3);
+        assert_eq!(rows.row(1), Some((&[1.0, 2.0, 3.0][..], 0.25, -1.0)));
+        assert_eq!(rows.row(2), Some((&[4.0, 5.0, 6.0][..], 0.75, 1.0)));
+        rows.clear();
+        rows.push(&row(1.0), 1.0, 0.0).unwrap();
+        rows.push(&row(1.0), 1.0, 0.0).unwrap();
+        assert_eq!(
+            rows.push_block(&j, &a, &x),
+            Err(Error::TooManyRows { capacity: 3 })
+        );
+        assert_eq!(rows.len(), 2);
+    }
+
+    #[test]
+    fn scaling_multiplies_the_activations_of_the_rows_written() {
+        let mut rows = LevelRows::<f64, 3, 2>::new();
+        rows.push(&row(1.0), 0.5, 0.1).unwrap();
+        rows.scale_activations(0.5);
+        assert_eq!(rows.row(0), Some((&[1.0, 2.0, 3.0][..], 0.25, 0.1)));
+    }
+}
