@@ -12,9 +12,11 @@ use tpik::core::LevelRows;
 use tpik::core::model::urdf;
 use tpik::core::model::{Kinematics, ManipulabilityRows, Model};
 use tpik::core::tasks::{
-    Altitude, ArmPosture, CameraCentering, Context, HorizontalDistance, JointLimits,
-    ManipulabilityTask, Task, TaskState, Tilt, VehicleHeading,
+    Altitude, ArmPosture, CameraCentering, Closure, Context, FrameOrientation, FramePosition, Goal,
+    HorizontalDistance, JointLimits, ManipulabilityTask, Rows, Task, TaskState, Tilt,
+    VehicleHeading,
 };
+use tpik::core::{Error, Input};
 
 const N: usize = 13;
 const F: usize = 32;
@@ -424,4 +426,227 @@ fn every_task_s_variable_activation_and_reference_follow_its_definition() {
         in_band.iter().all(|&n| n >= 10),
         "states in each band: {in_band:?}"
     );
+}
+
+/// The parameter an error names, or `None` for a task that was built.
+fn named<T>(r: tpik::core::Result<T>) -> Option<&'static str> {
+    match r {
+        Ok(_) => None,
+        Err(Error::InvalidParameter { name, .. }) => Some(name),
+        Err(e) => panic!("not an InvalidParameter: {e}"),
+    }
+}
+
+#[test]
+fn every_task_s_parameters_are_checked_and_the_bad_one_named() {
+    // each constructor with valid parameters at their edges (gain 0, a speed of inf, the
+    // model's last frame) builds; one step past an edge (gain < 0, speed 0, a frame one past
+    // the last, a rotation that is not a unit quaternion) is an error naming that parameter
+    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let ee = names.frame("end_effector").unwrap();
+    let last = model.frame_count() - 1;
+    let past = model.frame_count();
+    let world = Goal::World(Isometry3::identity());
+    let skew = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(1.01, 0.0, 0.0, 0.0));
+    let bad_goal = Goal::Object(Isometry3::from_parts(Translation3::identity(), skew));
+    let inf = f64::INFINITY;
+    let full = ManipulabilityRows::Full;
+    let cases: [(Option<&str>, Option<&str>); 30] = [
+        (named(Altitude::new(&model, last, 1.0, 2.0, 0.5, 0.0)), None),
+        (
+            named(Altitude::new(&model, past, 1.0, 2.0, 0.5, 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(Altitude::new(&model, ee, 1.0, 2.0, 0.5, -1e-9)),
+            Some("gain"),
+        ),
+        (
+            named(CameraCentering::new(&model, last, 0.5, 0.2, 0.0)),
+            None,
+        ),
+        (
+            named(CameraCentering::new(&model, past, 0.5, 0.2, 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(CameraCentering::new(&model, ee, 0.5, 0.2, -1.0)),
+            Some("gain"),
+        ),
+        (
+            named(HorizontalDistance::new(&model, last, 2.0, 1.0, 0.0)),
+            None,
+        ),
+        (
+            named(HorizontalDistance::new(&model, past, 2.0, 1.0, 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(HorizontalDistance::new(&model, ee, 2.0, 1.0, -1.0)),
+            Some("gain"),
+        ),
+        (
+            named(ManipulabilityTask::new(&model, last, full, 0.02, 0.01, 0.0)),
+            None,
+        ),
+        (
+            named(ManipulabilityTask::new(&model, past, full, 0.02, 0.01, 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(ManipulabilityTask::new(&model, ee, full, 0.02, 0.01, -1.0)),
+            Some("gain"),
+        ),
+        (
+            named(FramePosition::new(&model, last, world, 0.0, inf)),
+            None,
+        ),
+        (
+            named(FramePosition::new(&model, past, world, 1.0, 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(FramePosition::new(&model, ee, world, -1.0, 1.0)),
+            Some("gain"),
+        ),
+        (
+            named(FramePosition::new(&model, ee, world, 1.0, 0.0)),
+            Some("max_speed"),
+        ),
+        (
+            named(FramePosition::new(&model, ee, bad_goal, 1.0, 1.0)),
+            Some("goal"),
+        ),
+        (
+            named(FrameOrientation::new(&model, last, world, 0.0, inf)),
+            None,
+        ),
+        (
+            named(FrameOrientation::new(&model, past, world, 1.0, 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(FrameOrientation::new(&model, ee, world, -1.0, 1.0)),
+            Some("gain"),
+        ),
+        (
+            named(FrameOrientation::new(&model, ee, world, 1.0, 0.0)),
+            Some("max_speed"),
+        ),
+        (
+            named(FrameOrientation::new(&model, ee, bad_goal, 1.0, 1.0)),
+            Some("goal"),
+        ),
+        (
+            named(Closure::new(&model, 0, last, Isometry3::identity(), 0.0)),
+            None,
+        ),
+        (
+            named(Closure::new(&model, 0, past, Isometry3::identity(), 1.0)),
+            Some("frame"),
+        ),
+        (
+            named(Closure::new(&model, ee, ee, Isometry3::identity(), 1.0)),
+            Some("b"),
+        ),
+        (
+            named(Closure::new(&model, 0, last, Isometry3::identity(), -1.0)),
+            Some("gain"),
+        ),
+        (named(Tilt::new(0.3, 0.1, -1.0)), Some("gain")),
+        (named(VehicleHeading::new(0.3, -1.0)), Some("gain")),
+        (
+            named(ArmPosture::<f64, N>::new(&[0.0; 7], -1.0)),
+            Some("gain"),
+        ),
+        (named(JointLimits::new(&model, 0.1, -1.0)), Some("gain")),
+    ];
+    for (i, (got, want)) in cases.iter().enumerate() {
+        assert_eq!(got, want, "case {i}");
+    }
+}
+
+/// A task whose row `bad` carries the fault `fault` (0: a NaN in column 2 of its Jacobian,
+/// 1: activation 1.5, 2: an infinite reference, 3: a NaN variable, 4: activation -0.1 in
+/// its state), the other rows sound.
+struct Faulty {
+    bad: usize,
+    fault: usize,
+}
+
+impl Task<f64, N, F> for Faulty {
+    fn rows(&self) -> usize {
+        3
+    }
+    fn is_equality(&self) -> bool {
+        false
+    }
+    fn write_rows(
+        &self,
+        _ctx: &Context<'_, f64, N, F>,
+        out: &mut dyn Rows<f64, N>,
+    ) -> tpik::core::Result<TaskState<f64>> {
+        for r in 0..3 {
+            let mut j = nalgebra::SVector::<f64, N>::repeat(1.0);
+            let (mut a, mut x) = (0.5, 0.1);
+            if r == self.bad {
+                match self.fault {
+                    0 => j[2] = f64::NAN,
+                    1 => a = 1.5,
+                    2 => x = f64::INFINITY,
+                    _ => {}
+                }
+            }
+            out.push(&j, a, x)?;
+        }
+        Ok(TaskState {
+            value: if self.fault == 3 { f64::NAN } else { 0.2 },
+            activation: if self.fault == 4 { -0.1 } else { 0.5 },
+        })
+    }
+}
+
+#[test]
+fn a_task_s_bad_output_is_named_by_row_and_column_and_kept_out_of_the_level() {
+    let (model, _) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let mut kin = Kinematics::<f64, N, F>::new();
+    kin.update(&model, &[0.0; 7], &Isometry3::identity())
+        .unwrap();
+    let object = Isometry3::identity();
+    let ctx = Context {
+        model: &model,
+        kinematics: &kin,
+        object: &object,
+    };
+    let fault = |bad, fault, input, col| {
+        let mut rows = LevelRows::<f64, N, 4>::new();
+        let got = Faulty { bad, fault }.write(&ctx, &mut rows);
+        let row = if fault >= 3 { 0 } else { bad };
+        assert_eq!(
+            got,
+            Err(Error::TaskOutput {
+                task: None,
+                input,
+                row,
+                col
+            }),
+            "fault {fault} in row {bad}"
+        );
+        let kept = if fault >= 3 { 3 } else { bad };
+        assert_eq!(
+            rows.len(),
+            kept,
+            "rows before the fault reach the level, not it"
+        );
+    };
+    for bad in 0..3 {
+        fault(bad, 0, Input::Jacobian, 2);
+        fault(bad, 1, Input::Activation, 0);
+        fault(bad, 2, Input::Reference, 0);
+    }
+    fault(0, 3, Input::Value, 0);
+    fault(0, 4, Input::Value, 0);
+    let mut rows = LevelRows::<f64, N, 4>::new();
+    let sound = Faulty { bad: 9, fault: 0 }.write(&ctx, &mut rows).unwrap();
+    assert_eq!((sound.value, sound.activation, rows.len()), (0.2, 0.5, 3));
 }
