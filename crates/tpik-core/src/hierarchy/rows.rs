@@ -148,6 +148,12 @@ mod tests {
             Err(Error::TooManyRows { capacity: 3 })
         );
         assert_eq!(rows.len(), 2);
+        let mut one = LevelRows::<f64, 3, 1>::new();
+        assert_eq!(
+            one.push_block(&j, &a, &x),
+            Err(Error::TooManyRows { capacity: 1 })
+        );
+        assert!(one.is_empty());
     }
 
     #[test]
