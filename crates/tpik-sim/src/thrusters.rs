@@ -224,3 +224,153 @@ fn pseudo_inverse(b: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), SimError> {
     });
     Ok((pinv, kept.len()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn thruster(name: &str, p: [f64; 3], d: [f64; 3], tau: f64) -> Thruster {
+        Thruster {
+            name: name.into(),
+            position: Vector3::from(p),
+            direction: Unit::new_normalize(Vector3::from(d)),
+            max_thrust: 10.0,
+            time_constant: tau,
+        }
+    }
+
+    /// `p × d` written out, not nalgebra's.
+    fn moment(p: &Vector3<f64>, d: &Vector3<f64>) -> [f64; 3] {
+        [
+            p.y * d.z - p.z * d.y,
+            p.z * d.x - p.x * d.z,
+            p.x * d.y - p.y * d.x,
+        ]
+    }
+
+    #[test]
+    fn the_matrix_holds_each_thrusters_direction_and_moment_and_the_wrench_its_forces() {
+        let mut t = Thrusters::girona500();
+        for (c, th) in t.thrusters().iter().enumerate() {
+            let m = moment(&th.position, &th.direction);
+            for r in 0..3 {
+                assert_eq!(t.matrix()[(r, c)], th.direction[r]);
+                assert!((t.matrix()[(3 + r, c)] - m[r]).abs() < 1e-15);
+            }
+        }
+        t.allocate(&Vector6::new(80.0, -30.0, 40.0, 0.0, 5.0, -8.0));
+        t.step(1.0);
+        let mut sum = Vector6::zeros();
+        for (p, f) in t.forces() {
+            let m = moment(&p, &f);
+            sum += Vector6::new(f.x, f.y, f.z, m[0], m[1], m[2]);
+        }
+        assert!((t.wrench() - sum).norm() < 1e-12);
+        assert!(t.thrusts().norm() > 10.0, "the thrusts moved");
+    }
+
+    #[test]
+    fn a_full_layout_allocates_the_linear_solve_and_saturates_by_one_factor() {
+        // six thrusters that actuate every direction: B⁺ is B⁻¹
+        let set = vec![
+            thruster("a", [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], 0.0),
+            thruster("b", [-1.0, 0.0, 0.0], [0.0, 1.0, 1.0], 0.0),
+            thruster("c", [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], 0.0),
+            thruster("d", [0.0, -1.0, 0.0], [1.0, 0.0, 1.0], 0.0),
+            thruster("e", [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], 0.0),
+            thruster("f", [0.0, 0.0, -1.0], [1.0, 1.0, 0.0], 0.0),
+        ];
+        let mut t = Thrusters::new(set).unwrap();
+        assert_eq!(t.rank(), 6);
+        let tau = Vector6::new(1.0, -2.0, 0.5, 0.3, -0.7, 1.1);
+        let u = t
+            .matrix()
+            .clone()
+            .lu()
+            .solve(&DVector::from_column_slice(tau.as_slice()));
+        let u = u.unwrap();
+        let a = t.allocate(&tau);
+        assert_eq!(a.scale, 1.0);
+        assert!((t.commands() - &u).norm() < 1e-12 * u.norm());
+        assert!((a.wrench - tau).norm() < 1e-12);
+        // exactly at the limit: no scaling; past it: every thrust by the same factor
+        let k = 10.0 / u.amax();
+        let a = t.allocate(&(tau * k));
+        assert!((a.scale - 1.0).abs() < 1e-12);
+        let a = t.allocate(&(tau * 3.0 * k));
+        assert!((a.scale - 1.0 / 3.0).abs() < 1e-12);
+        assert!((t.commands() - &u * k).norm() < 1e-9);
+        assert!((a.wrench - tau * k).norm() < 1e-9);
+        // immediate thrusters reach their commands in one step
+        t.step(1e-3);
+        assert_eq!(t.thrusts(), t.commands());
+    }
+
+    #[test]
+    fn a_direction_below_the_tolerance_is_not_actuated() {
+        // two surge thrusters 2h apart: yaw's singular value is h√2 against surge's √2
+        let pair = |h: f64| {
+            Thrusters::new(vec![
+                thruster("port", [0.0, h, 0.0], [1.0, 0.0, 0.0], 0.1),
+                thruster("starboard", [0.0, -h, 0.0], [1.0, 0.0, 0.0], 0.1),
+            ])
+            .unwrap()
+        };
+        let yaw = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.1);
+        let mut weak = pair(0.04);
+        assert_eq!(weak.rank(), 1);
+        let a = weak.allocate(&yaw);
+        assert!(a.wrench.norm() < 1e-15 && weak.commands().norm() < 1e-15);
+        let mut strong = pair(0.06);
+        assert_eq!(strong.rank(), 2);
+        let a = strong.allocate(&yaw);
+        assert!((a.wrench - yaw).norm() < 1e-12);
+        // a lag of 0.1 s: 1 − e^(−dt/τ) of the way per step
+        strong.step(0.05);
+        let want = strong.commands() * (1.0 - (-0.5f64).exp());
+        assert!((strong.thrusts() - want).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_non_finite_wrench_commands_nothing() {
+        let mut t = Thrusters::girona500();
+        t.allocate(&Vector6::new(50.0, 0.0, 0.0, 0.0, 0.0, 0.0));
+        for bad in [f64::NAN, f64::INFINITY] {
+            let a = t.allocate(&Vector6::new(1.0, 0.0, bad, 0.0, 0.0, 0.0));
+            assert_eq!((a.wrench, a.scale), (Vector6::zeros(), 0.0));
+            assert!(t.commands().iter().all(|&u| u == 0.0));
+        }
+    }
+
+    #[test]
+    fn every_bad_parameter_is_named() {
+        let ok = thruster("t", [0.0; 3], [1.0, 0.0, 0.0], 0.0);
+        assert!(
+            Thrusters::new(vec![ok.clone()]).is_ok(),
+            "a lag of 0 is immediate"
+        );
+        let e = Thrusters::new(vec![]).unwrap_err().to_string();
+        assert!(e.contains("thrusters"), "{e}");
+        let cases: [(&str, fn(&mut Thruster)); 6] = [
+            ("position", |t| t.position.y = f64::INFINITY),
+            ("direction", |t| {
+                t.direction = Unit::new_unchecked(Vector3::new(f64::NAN, 0.0, 0.0))
+            }),
+            ("max_thrust", |t| t.max_thrust = 0.0),
+            ("max_thrust", |t| t.max_thrust = f64::INFINITY),
+            ("time_constant", |t| t.time_constant = -1e-9),
+            ("time_constant", |t| t.time_constant = f64::NAN),
+        ];
+        for (field, spoil) in cases {
+            let mut bad = ok.clone();
+            spoil(&mut bad);
+            let e = Thrusters::new(vec![ok.clone(), bad])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("thruster \"t\" {field}")),
+                "{field}: {e}"
+            );
+        }
+    }
+}
