@@ -388,29 +388,35 @@ fn the_velocity_budget_is_the_authors_scheme() {
                 (0..n).all(|i| got[i] >= lower[i] - 1e-12 && got[i] <= upper[i] + 1e-12),
                 "seed {seed}: {got:?} leaves the bounds"
             );
-            if !paper {
-                // the reports give the factor each level's increment was scaled by
-                let reported: Vec<f64> = s.reports().iter().map(|r| r.saturation).collect();
-                let skipped = levels
-                    .iter()
-                    .filter(|l| l.a.iter().all(|&a| a == 0.0))
-                    .count();
-                assert_eq!(reported.len(), budget.factors.len() + skipped);
-                let mut k = 0;
-                for (rep, l) in s
-                    .reports()
-                    .iter()
-                    .zip(levels.iter().map(Some).chain([None]))
-                {
-                    if l.is_some_and(|l| l.a.iter().all(|&a| a == 0.0)) {
-                        continue;
-                    }
-                    assert!(
-                        (rep.saturation - budget.factors[k]).abs() < 1e-9,
-                        "seed {seed}"
-                    );
-                    k += 1;
+            // the reports give the smallest factor a level's increments were scaled by: one
+            // increment a level in iCAT, one an active row in the paper's form (every level
+            // here is rows; the least-priority level one increment)
+            let spends: Vec<usize> = levels
+                .iter()
+                .map(|l| {
+                    let active = l.a.iter().filter(|&&a| a > 0.0).count();
+                    if paper { active } else { active.min(1) }
+                })
+                .chain([1])
+                .collect();
+            assert_eq!(s.reports().len(), spends.len());
+            let mut k = 0;
+            for (rep, &c) in s.reports().iter().zip(&spends) {
+                if c == 0 {
+                    continue;
                 }
+                let want = budget.factors[k..k + c]
+                    .iter()
+                    .fold(1.0, |m: f64, &f| m.min(f));
+                assert!(
+                    (rep.saturation - want).abs() < 1e-9,
+                    "seed {seed}, paper {paper}: {} against {want}",
+                    rep.saturation
+                );
+                k += c;
+            }
+            assert_eq!(k, budget.factors.len());
+            if !paper {
                 bound += budget.factors.iter().any(|f| *f < 1.0) as usize;
                 floored +=
                     (floor > 0.0 && budget.factors.iter().skip(1).any(|f| *f < 1.0)) as usize;

@@ -12,9 +12,9 @@ use tpik::core::LevelRows;
 use tpik::core::model::urdf;
 use tpik::core::model::{Kinematics, ManipulabilityRows, Model};
 use tpik::core::tasks::{
-    Altitude, ArmPosture, CameraCentering, Closure, Context, FrameOrientation, FramePosition, Goal,
-    HorizontalDistance, JointLimits, ManipulabilityTask, Rows, Task, TaskState, Tilt,
-    VehicleHeading,
+    Altitude, AnyTask, ArmPosture, CameraCentering, Closure, Context, FrameOrientation,
+    FramePosition, Goal, HorizontalDistance, JointLimits, ManipulabilityTask, Rows, Task,
+    TaskState, Tilt, VehicleHeading,
 };
 use tpik::core::{Error, Input};
 
@@ -113,7 +113,7 @@ fn scalar_task_rows_are_the_derivatives_of_their_variables() {
     ];
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     for case in 0..30 {
-        let (q, pose, object) = random_state(
+        let (q, pose, drawn) = random_state(
             &mut rng,
             &model,
             Spread {
@@ -124,6 +124,11 @@ fn scalar_task_rows_are_the_derivatives_of_their_variables() {
                 yaw: 3.0,
             },
         );
+        // every other case the object above the vehicle: the altitude's sign flips
+        let mut object = drawn;
+        if case % 2 == 1 {
+            object.translation.vector.z = 0.0;
+        }
         for (name, task) in &tasks {
             let (value, mut row) = eval(task.as_ref(), &model, &q, &pose, &object);
             if *name == "manipulability" {
@@ -649,4 +654,103 @@ fn a_task_s_bad_output_is_named_by_row_and_column_and_kept_out_of_the_level() {
     let mut rows = LevelRows::<f64, N, 4>::new();
     let sound = Faulty { bad: 9, fault: 0 }.write(&ctx, &mut rows).unwrap();
     assert_eq!((sound.value, sound.activation, rows.len()), (0.2, 0.5, 3));
+}
+
+#[test]
+fn every_task_as_any_task_keeps_its_kind_rows_and_output() {
+    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let camera = names.frame("camera").unwrap();
+    let ee = names.frame("end_effector").unwrap();
+    let goal = Goal::Object(Isometry3::translation(0.0, 0.0, 0.3));
+    let full = ManipulabilityRows::Full;
+    let equality = |t: &AnyTask<f64, N>| Task::<f64, N, F>::is_equality(t);
+    let rows = |t: &AnyTask<f64, N>| Task::<f64, N, F>::rows(t);
+    let tasks: [(AnyTask<f64, N>, bool, usize); 11] = [
+        (
+            AnyTask::JointLimits(JointLimits::new(&model, 0.2, 1.0).unwrap()),
+            false,
+            7,
+        ),
+        (
+            AnyTask::Manipulability(
+                ManipulabilityTask::new(&model, ee, full, 0.02, 0.01, 1.0).unwrap(),
+            ),
+            false,
+            1,
+        ),
+        (
+            AnyTask::CameraCentering(CameraCentering::new(&model, camera, 0.3, 0.1, 1.0).unwrap()),
+            false,
+            1,
+        ),
+        (
+            AnyTask::HorizontalDistance(
+                HorizontalDistance::new(&model, camera, 1.0, 0.5, 1.0).unwrap(),
+            ),
+            false,
+            1,
+        ),
+        (
+            AnyTask::Altitude(Altitude::new(&model, camera, 1.0, 3.0, 0.5, 1.0).unwrap()),
+            false,
+            1,
+        ),
+        (AnyTask::Tilt(Tilt::new(0.2, 0.1, 1.0).unwrap()), false, 1),
+        (
+            AnyTask::FramePosition(FramePosition::new(&model, ee, goal, 1.0, 0.5).unwrap()),
+            true,
+            3,
+        ),
+        (
+            AnyTask::FrameOrientation(FrameOrientation::new(&model, ee, goal, 1.0, 0.5).unwrap()),
+            true,
+            3,
+        ),
+        (
+            AnyTask::VehicleHeading(VehicleHeading::new(0.4, 1.0).unwrap()),
+            true,
+            1,
+        ),
+        (
+            AnyTask::ArmPosture(ArmPosture::new(&[0.1; 7], 1.0).unwrap()),
+            true,
+            7,
+        ),
+        (
+            AnyTask::Closure(Closure::new(&model, ee, camera, Isometry3::identity(), 1.0).unwrap()),
+            true,
+            6,
+        ),
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (q, pose, object) = random_state(
+        &mut rng,
+        &model,
+        Spread {
+            margin: 0.1,
+            reach: 1.0,
+            depth: (-3.0, -1.0),
+            tilt: 0.3,
+            yaw: 1.0,
+        },
+    );
+    let mut kin = Kinematics::<f64, N, F>::new();
+    kin.update(&model, &q, &pose).unwrap();
+    let ctx = Context {
+        model: &model,
+        kinematics: &kin,
+        object: &object,
+    };
+    for (i, (task, is_equality, n)) in tasks.iter().enumerate() {
+        assert_eq!((equality(task), rows(task)), (*is_equality, *n), "task {i}");
+        let mut written = LevelRows::<f64, N, 8>::new();
+        task.write(&ctx, &mut written).unwrap();
+        assert_eq!(written.len(), *n, "task {i}");
+        if *is_equality {
+            assert!(
+                (0..*n).all(|r| written.row(r).unwrap().1 == 1.0),
+                "task {i}"
+            );
+        }
+    }
 }
