@@ -754,3 +754,109 @@ fn every_task_as_any_task_keeps_its_kind_rows_and_output() {
         }
     }
 }
+
+/// The closure's error between frames `a` and `b` from their poses: `b`'s position and
+/// rotation against `a`'s pose composed with `relative`.
+fn closure_error(
+    model: &Model<f64, N, F>,
+    q: &[f64],
+    pose: &Isometry3<f64>,
+    (a, b): (usize, usize),
+    relative: &Isometry3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let mut kin = Kinematics::<f64, N, F>::new();
+    kin.update(model, q, pose).unwrap();
+    let target = kin.pose(a) * relative;
+    let pb = kin.pose(b);
+    let r = target.translation.vector - pb.translation.vector;
+    let theta = (target.rotation * pb.rotation.inverse()).scaled_axis();
+    (r, theta)
+}
+
+#[test]
+fn the_closure_rows_drive_its_error_to_zero_and_its_reference_is_the_error_times_the_gain() {
+    // a = the end-effector, b = the camera: the rows are -d(error)/dt, so J y = γ e closes
+    // it; the translation rows everywhere (finite differences), the rotation rows where the
+    // rotation error is zero (the scaled axis's rate is the relative angular velocity there)
+    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let frames = (
+        names.frame("end_effector").unwrap(),
+        names.frame("camera").unwrap(),
+    );
+    let gain = 0.7;
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for case in 0..20 {
+        let (q, pose, object) = random_state(
+            &mut rng,
+            &model,
+            Spread {
+                margin: 0.1,
+                reach: 2.0,
+                depth: (-3.0, -1.0),
+                tilt: 0.4,
+                yaw: 3.0,
+            },
+        );
+        let mut kin = Kinematics::<f64, N, F>::new();
+        kin.update(&model, &q, &pose).unwrap();
+        let held = kin.pose(frames.0).inverse() * kin.pose(frames.1);
+        let offset = Isometry3::from_parts(
+            Translation3::new(0.1, -0.2, 0.05 * case as f64),
+            UnitQuaternion::from_euler_angles(0.3, -0.2, 0.1 * case as f64),
+        );
+        for relative in [held, held * offset] {
+            // built with another relative pose, then given this one
+            let mut task = Closure::new(&model, frames.0, frames.1, offset, gain).unwrap();
+            assert!(task.set_relative(relative).is_ok());
+            assert_eq!(task.relative(), &relative);
+            let ctx = Context {
+                model: &model,
+                kinematics: &kin,
+                object: &object,
+            };
+            let mut rows = LevelRows::<f64, N, 8>::new();
+            let state = task.write(&ctx, &mut rows).unwrap();
+            let (r, theta) = closure_error(&model, &q, &pose, frames, &relative);
+            let e = [r.x, r.y, r.z, theta.x, theta.y, theta.z];
+            let norm = (r.norm_squared() + theta.norm_squared()).sqrt();
+            assert!((state.value - norm).abs() < 1e-12, "case {case}");
+            assert_eq!(rows.len(), 6);
+            let exact_rotation = relative == held;
+            for (i, e_i) in e.iter().enumerate() {
+                let (row, a, x) = rows.row(i).unwrap();
+                assert_eq!(a, 1.0);
+                assert!((x - gain * e_i).abs() < 1e-12, "case {case} row {i}");
+                if i >= 3 && !exact_rotation {
+                    continue;
+                }
+                for k in 0..N {
+                    let (qp, pp) = perturbed(&q, &pose, k, H);
+                    let (qm, pm) = perturbed(&q, &pose, k, -H);
+                    let ep = closure_error(&model, &qp, &pp, frames, &relative);
+                    let em = closure_error(&model, &qm, &pm, frames, &relative);
+                    let pick = |(r, t): (Vector3<f64>, Vector3<f64>)| {
+                        if i < 3 { r[i] } else { t[i - 3] }
+                    };
+                    let fd = (pick(ep) - pick(em)) / (2.0 * H);
+                    assert!(
+                        (row[k] + fd).abs() < 1e-6,
+                        "case {case} row {i} column {k}: {} vs {}",
+                        row[k],
+                        -fd
+                    );
+                }
+            }
+        }
+    }
+    let mut task = Closure::new(&model, frames.0, frames.1, Isometry3::identity(), gain).unwrap();
+    let skew = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.9, 0.0, 0.0, 0.0));
+    let bad = Isometry3::from_parts(Translation3::identity(), skew);
+    assert!(matches!(
+        task.set_relative(bad),
+        Err(Error::InvalidParameter {
+            name: "relative",
+            ..
+        })
+    ));
+    assert_eq!(task.relative(), &Isometry3::identity());
+}
