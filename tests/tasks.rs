@@ -860,3 +860,80 @@ fn the_closure_rows_drive_its_error_to_zero_and_its_reference_is_the_error_times
     ));
     assert_eq!(task.relative(), &Isometry3::identity());
 }
+
+#[test]
+fn the_frame_tasks_ask_for_the_gain_times_their_error_up_to_their_speed_and_follow_a_new_goal() {
+    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let ee = names.frame("end_effector").unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let (q, pose, object) = random_state(
+        &mut rng,
+        &model,
+        Spread {
+            margin: 0.1,
+            reach: 1.0,
+            depth: (-3.0, -1.0),
+            tilt: 0.3,
+            yaw: 2.0,
+        },
+    );
+    let mut kin = Kinematics::<f64, N, F>::new();
+    kin.update(&model, &q, &pose).unwrap();
+    let ctx = Context {
+        model: &model,
+        kinematics: &kin,
+        object: &object,
+    };
+    let jac = kin.jacobian(&model, ee).unwrap();
+    let current = kin.pose(ee);
+    let gain = 0.7;
+    // built towards the identity, then given the goal
+    let build = |position: bool, goal: Goal<f64>, speed: f64| -> Box<dyn Task<f64, N, F>> {
+        let start = Goal::World(Isometry3::identity());
+        if position {
+            let mut t = FramePosition::new(&model, ee, start, gain, speed).unwrap();
+            t.set_goal(goal).unwrap();
+            Box::new(t)
+        } else {
+            let mut t = FrameOrientation::new(&model, ee, start, gain, speed).unwrap();
+            t.set_goal(goal).unwrap();
+            Box::new(t)
+        }
+    };
+    let offset = Isometry3::from_parts(
+        Translation3::new(0.2, -0.1, 0.4),
+        UnitQuaternion::from_euler_angles(0.2, 0.3, -0.4),
+    );
+    for (goal, world) in [
+        (Goal::World(offset), offset),
+        (Goal::Object(offset), object * offset),
+    ] {
+        let r = world.translation.vector - current.translation.vector;
+        let theta = (world.rotation * current.rotation.inverse()).scaled_axis();
+        for (position, error, first) in [(true, r, 0), (false, theta, 3)] {
+            // unlimited, then limited to half the rate the gain asks for
+            for (speed, scale) in [(f64::INFINITY, 1.0), (0.5 * gain * error.norm(), 0.5)] {
+                let task = build(position, goal, speed);
+                let mut rows = LevelRows::<f64, N, 8>::new();
+                let state = task.write(&ctx, &mut rows).unwrap();
+                assert!((state.value - error.norm()).abs() < 1e-12);
+                for k in 0..3 {
+                    let (row, a, x) = rows.row(k).unwrap();
+                    assert_eq!(a, 1.0);
+                    let want = scale * gain * error[k];
+                    assert!(
+                        (x - want).abs() < 1e-12,
+                        "{position} row {k}: {x} vs {want}"
+                    );
+                    assert!((0..N).all(|c| row[c] == jac[(first + k, c)]));
+                }
+            }
+        }
+    }
+    let skew = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.9, 0.0, 0.0, 0.0));
+    let bad = Goal::World(Isometry3::from_parts(Translation3::identity(), skew));
+    let mut position = FramePosition::new(&model, ee, Goal::World(offset), gain, 1.0).unwrap();
+    let mut orientation =
+        FrameOrientation::new(&model, ee, Goal::World(offset), gain, 1.0).unwrap();
+    assert!(position.set_goal(bad).is_err() && orientation.set_goal(bad).is_err());
+}
