@@ -351,7 +351,8 @@ mod tests {
         );
         let e = Thrusters::new(vec![]).unwrap_err().to_string();
         assert!(e.contains("thrusters"), "{e}");
-        let cases: [(&str, fn(&mut Thruster)); 6] = [
+        type Spoil = fn(&mut Thruster);
+        let cases: [(&str, Spoil); 6] = [
             ("position", |t| t.position.y = f64::INFINITY),
             ("direction", |t| {
                 t.direction = Unit::new_unchecked(Vector3::new(f64::NAN, 0.0, 0.0))
