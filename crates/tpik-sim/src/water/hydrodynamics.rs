@@ -86,9 +86,8 @@ impl Shape {
 
     /// The area of its shadow on the plane normal to its own axis `i`.
     fn projected_area(&self, i: usize) -> f64 {
-        let e = self.extents();
         match *self {
-            Shape::Box { .. } => e[(i + 1) % 3] * e[(i + 2) % 3],
+            Shape::Box { size: e } => e[(i + 1) % 3] * e[(i + 2) % 3],
             Shape::Cylinder { radius, length } if i < 2 => 2.0 * radius * length,
             Shape::Cylinder { radius, .. } | Shape::Sphere { radius } => {
                 core::f64::consts::PI * radius * radius
@@ -111,15 +110,6 @@ impl Shape {
                 radius * length.powi(4) / 32.0 + 4.0 * radius.powi(5) / 15.0
             }
             Shape::Cylinder { .. } | Shape::Sphere { .. } => 0.0,
-        }
-    }
-
-    /// Its extents along its own axes.
-    fn extents(&self) -> Vector3<f64> {
-        match *self {
-            Shape::Box { size } => size,
-            Shape::Cylinder { radius, length } => Vector3::new(2.0 * radius, 2.0 * radius, length),
-            Shape::Sphere { radius } => Vector3::repeat(2.0 * radius),
         }
     }
 }
