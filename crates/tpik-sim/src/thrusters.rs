@@ -270,6 +270,17 @@ mod tests {
     }
 
     #[test]
+    fn the_girona_500_has_five_154_n_thrusters_with_a_lag_of_0_2_s() {
+        // UWSim's model: thrust ct·n² with ct = 6.835e-5 at its 1500 rpm limit
+        let t = Thrusters::girona500();
+        assert_eq!(t.thrusters().len(), 5);
+        for th in t.thrusters() {
+            assert!((th.max_thrust - 153.7875).abs() < 1e-9, "{}", th.max_thrust);
+            assert_eq!(th.time_constant, 0.2);
+        }
+    }
+
+    #[test]
     fn a_full_layout_allocates_the_linear_solve_and_saturates_by_one_factor() {
         // six thrusters that actuate every direction: B⁺ is B⁻¹
         let set = vec![

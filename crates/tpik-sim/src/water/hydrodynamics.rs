@@ -622,6 +622,26 @@ mod tests {
     }
 
     #[test]
+    fn a_side_file_is_read_from_disk_and_named_in_errors() {
+        let text = "[body.b]\nvolume = 0.25\n";
+        let path = std::env::temp_dir().join(format!("tpik-hydro-{}.toml", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        let loaded = HydroFile::load(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(loaded.file(), path.display().to_string());
+        let shapes = [(Shape::Sphere { radius: 0.1 }, Isometry3::identity())];
+        let h = loaded.parameters("b", &shapes, 1.0, &Vector3::zeros(), RHO);
+        assert_eq!(h.unwrap().volume, 0.25);
+        let e = HydroFile::load(&path).unwrap_err().to_string();
+        assert!(e.contains(&path.display().to_string()), "{e}");
+        assert_eq!(
+            HydroFile::parse(text, "side.toml").unwrap().file(),
+            "side.toml"
+        );
+        assert_eq!(HydroFile::none().file(), "<defaults>");
+    }
+
+    #[test]
     fn a_bad_drag_coefficient_or_field_is_named() {
         let shapes = [(Shape::Sphere { radius: 0.1 }, Isometry3::identity())];
         let com = Vector3::zeros();
