@@ -554,14 +554,13 @@ fn clearing_the_bounds_restores_the_unbounded_solve() {
     }
 }
 
-/// The numerical rank of `diag(w) Q` (zero-weight rows dropped), `Q` the projector onto the
-/// null space of the active rows of `levels`, by faer's SVDs.
-/// `I - Σ vₖvₖᵀ` over the right singular vectors of `rows` with singular value above `tol`
-/// (faer's SVD): the exact projector onto what `rows` leave free.
-fn free_projector(rows: &faer::Mat<f64>, tol: f64) -> faer::Mat<f64> {
+/// `I - Σ vₖvₖᵀ` over the right singular vectors of `rows` whose singular value is above
+/// `tol(σ_max)` (faer's SVD): the exact projector onto what `rows` leave free.
+fn free_projector(rows: &faer::Mat<f64>, tol: impl Fn(f64) -> f64) -> faer::Mat<f64> {
     let n = rows.ncols();
     let svd = rows.svd().unwrap();
     let (s, v) = (svd.S().column_vector(), svd.V());
+    let tol = tol(if s.nrows() > 0 { s[0] } else { 0.0 });
     let mut q = faer::Mat::<f64>::identity(n, n);
     for k in 0..s.nrows() {
         if s[k] > tol {
@@ -571,6 +570,8 @@ fn free_projector(rows: &faer::Mat<f64>, tol: f64) -> faer::Mat<f64> {
     q
 }
 
+/// The numerical rank of `diag(w) Q` (zero-weight rows dropped), `Q` the projector onto the
+/// null space of the active rows of `levels`, by faer's SVDs.
 fn projected_weight_rank(levels: &[Level], w: &[f64]) -> usize {
     let n = w.len();
     let rows: Vec<Vec<f64>> = levels
@@ -585,7 +586,10 @@ fn projected_weight_rank(levels: &[Level], w: &[f64]) -> usize {
     let q = if rows.is_empty() {
         faer::Mat::<f64>::identity(n, n)
     } else {
-        free_projector(&faer::Mat::from_fn(rows.len(), n, |r, c| rows[r][c]), 1e-9)
+        free_projector(
+            &faer::Mat::from_fn(rows.len(), n, |r, c| rows[r][c]),
+            |_| 1e-9,
+        )
     };
     let kept: Vec<usize> = (0..n).filter(|&i| w[i] != 0.0).collect();
     if kept.is_empty() {
@@ -636,7 +640,7 @@ fn the_least_priority_level_reports_the_rank_of_its_projected_rows() {
 /// The rank of `rows · Q`, `Q` the exact projector onto what `above` leaves free, counted
 /// relative to the largest singular value of `rows` itself (faer's SVDs).
 fn projected_rank(above: &faer::Mat<f64>, rows: &faer::Mat<f64>) -> usize {
-    let q = free_projector(above, 1e-9 * above.singular_values().unwrap()[0]);
+    let q = free_projector(above, |top| 1e-9 * top);
     let top = rows.singular_values().unwrap()[0];
     let projected = rows * &q;
     let sv = projected.singular_values().unwrap();

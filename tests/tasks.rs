@@ -454,66 +454,38 @@ fn every_task_s_parameters_are_checked_and_the_bad_one_named() {
     let world = Goal::World(Isometry3::identity());
     let skew = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(1.01, 0.0, 0.0, 0.0));
     let bad_goal = Goal::Object(Isometry3::from_parts(Translation3::identity(), skew));
-    let inf = f64::INFINITY;
-    let full = ManipulabilityRows::Full;
-    let cases: [(Option<&str>, Option<&str>); 30] = [
-        (named(Altitude::new(&model, last, 1.0, 2.0, 0.5, 0.0)), None),
-        (
-            named(Altitude::new(&model, past, 1.0, 2.0, 0.5, 1.0)),
-            Some("frame"),
-        ),
-        (
-            named(Altitude::new(&model, ee, 1.0, 2.0, 0.5, -1e-9)),
-            Some("gain"),
-        ),
-        (
-            named(CameraCentering::new(&model, last, 0.5, 0.2, 0.0)),
-            None,
-        ),
-        (
-            named(CameraCentering::new(&model, past, 0.5, 0.2, 1.0)),
-            Some("frame"),
-        ),
-        (
-            named(CameraCentering::new(&model, ee, 0.5, 0.2, -1.0)),
-            Some("gain"),
-        ),
-        (
-            named(HorizontalDistance::new(&model, last, 2.0, 1.0, 0.0)),
-            None,
-        ),
-        (
-            named(HorizontalDistance::new(&model, past, 2.0, 1.0, 1.0)),
-            Some("frame"),
-        ),
-        (
-            named(HorizontalDistance::new(&model, ee, 2.0, 1.0, -1.0)),
-            Some("gain"),
-        ),
-        (
-            named(ManipulabilityTask::new(&model, last, full, 0.02, 0.01, 0.0)),
-            None,
-        ),
-        (
-            named(ManipulabilityTask::new(&model, past, full, 0.02, 0.01, 1.0)),
-            Some("frame"),
-        ),
-        (
-            named(ManipulabilityTask::new(&model, ee, full, 0.02, 0.01, -1.0)),
-            Some("gain"),
-        ),
-        (
-            named(FramePosition::new(&model, last, world, 0.0, inf)),
-            None,
-        ),
-        (
-            named(FramePosition::new(&model, past, world, 1.0, 1.0)),
-            Some("frame"),
-        ),
-        (
-            named(FramePosition::new(&model, ee, world, -1.0, 1.0)),
-            Some("gain"),
-        ),
+    let (inf, full) = (f64::INFINITY, ManipulabilityRows::Full);
+    // the tasks on a frame, by frame and gain
+    type Build<'a> = &'a dyn Fn(usize, f64) -> Option<&'static str>;
+    let on_a_frame: [(&str, Build); 7] = [
+        ("altitude", &|f, g| {
+            named(Altitude::new(&model, f, 1.0, 2.0, 0.5, g))
+        }),
+        ("camera", &|f, g| {
+            named(CameraCentering::new(&model, f, 0.5, 0.2, g))
+        }),
+        ("distance", &|f, g| {
+            named(HorizontalDistance::new(&model, f, 2.0, 1.0, g))
+        }),
+        ("manipulability", &|f, g| {
+            named(ManipulabilityTask::new(&model, f, full, 0.02, 0.01, g))
+        }),
+        ("position", &|f, g| {
+            named(FramePosition::new(&model, f, world, g, inf))
+        }),
+        ("orientation", &|f, g| {
+            named(FrameOrientation::new(&model, f, world, g, inf))
+        }),
+        ("closure", &|f, g| {
+            named(Closure::new(&model, 0, f, Isometry3::identity(), g))
+        }),
+    ];
+    for (task, build) in on_a_frame {
+        assert_eq!(build(last, 0.0), None, "{task}");
+        assert_eq!(build(past, 1.0), Some("frame"), "{task}");
+        assert_eq!(build(ee, -1e-9), Some("gain"), "{task}");
+    }
+    let cases: [(Option<&str>, Option<&str>); 9] = [
         (
             named(FramePosition::new(&model, ee, world, 1.0, 0.0)),
             Some("max_speed"),
@@ -521,18 +493,6 @@ fn every_task_s_parameters_are_checked_and_the_bad_one_named() {
         (
             named(FramePosition::new(&model, ee, bad_goal, 1.0, 1.0)),
             Some("goal"),
-        ),
-        (
-            named(FrameOrientation::new(&model, last, world, 0.0, inf)),
-            None,
-        ),
-        (
-            named(FrameOrientation::new(&model, past, world, 1.0, 1.0)),
-            Some("frame"),
-        ),
-        (
-            named(FrameOrientation::new(&model, ee, world, -1.0, 1.0)),
-            Some("gain"),
         ),
         (
             named(FrameOrientation::new(&model, ee, world, 1.0, 0.0)),
@@ -543,20 +503,8 @@ fn every_task_s_parameters_are_checked_and_the_bad_one_named() {
             Some("goal"),
         ),
         (
-            named(Closure::new(&model, 0, last, Isometry3::identity(), 0.0)),
-            None,
-        ),
-        (
-            named(Closure::new(&model, 0, past, Isometry3::identity(), 1.0)),
-            Some("frame"),
-        ),
-        (
             named(Closure::new(&model, ee, ee, Isometry3::identity(), 1.0)),
             Some("b"),
-        ),
-        (
-            named(Closure::new(&model, 0, last, Isometry3::identity(), -1.0)),
-            Some("gain"),
         ),
         (named(Tilt::new(0.3, 0.1, -1.0)), Some("gain")),
         (named(VehicleHeading::new(0.3, -1.0)), Some("gain")),
