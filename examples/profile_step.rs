@@ -1,5 +1,6 @@
 //! Runs controller steps of the TRIDENT stack in a loop at the state of the kinematic mission
-//! at time T (default 3 s), for profilers: `profile_step [N] [T]`.
+//! at time T (default 3 s), for profilers: `profile_step [N] [T] [coordinated]` (the last
+//! with the arm-vehicle coordination: a measured vehicle velocity, two solves).
 use std::hint::black_box;
 use std::path::Path;
 use tpik::core::controller::Input;
@@ -29,7 +30,8 @@ fn main() {
         q: &last.q,
         vehicle: last.vehicle,
         object: mission.object,
-        vehicle_velocity: None,
+        vehicle_velocity: (std::env::args().nth(3).as_deref() == Some("coordinated"))
+            .then(|| nalgebra::Vector6::repeat(0.01)),
         time: t,
     };
     let mut acc = 0.0;

@@ -31,4 +31,4 @@ pub mod water;
 pub use error::SimError;
 pub use run::{Run, Sample, Summary};
 pub use scenario::Scenario;
-pub use simulation::Simulation;
+pub use simulation::{KclInput, Simulation};

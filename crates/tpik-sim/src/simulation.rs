@@ -31,6 +31,23 @@ mod stream {
     pub const NAVIGATION: u64 = 3;
 }
 
+/// One kinematic-controller step's input, as the sensors gave it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KclInput {
+    /// Simulated time (s).
+    pub time: f64,
+    /// The encoders' joint positions.
+    pub q: Vec<f64>,
+    /// The navigation's vehicle pose.
+    pub vehicle: Isometry3<f64>,
+    /// The vision's object pose.
+    pub object: Isometry3<f64>,
+    /// The navigation's vehicle velocity, with the arm-vehicle coordination.
+    pub vehicle_velocity: Option<[f64; 6]>,
+    /// The action started at this step (the stack's index), at the first vision estimate.
+    pub action: Option<usize>,
+}
+
 /// A scenario, built and running.
 pub struct Simulation {
     scenario: Scenario,
@@ -58,6 +75,8 @@ pub struct Simulation {
     unfinished: Option<Sample>,
     /// The action to start with the first vision estimate.
     start_action: Option<usize>,
+    /// Every kinematic-controller step's input, when asked for ([`Simulation::record_kcl`]).
+    kcl_record: Option<Vec<KclInput>>,
     /// Hardware in the loop: the controller in another process.
     #[cfg(feature = "hil")]
     remote: Option<crate::remote::Remote>,
@@ -262,9 +281,21 @@ impl Simulation {
             vision_changed: false,
             unfinished: None,
             start_action,
+            kcl_record: None,
             #[cfg(feature = "hil")]
             remote: None,
         })
+    }
+
+    /// Records every kinematic-controller step's input from now on, to replay the controller
+    /// offline (the worst-step benchmark, tuning a stack on a run's states).
+    pub fn record_kcl(&mut self) {
+        self.kcl_record.get_or_insert_with(Vec::new);
+    }
+
+    /// The inputs recorded since [`record_kcl`](Self::record_kcl), oldest first.
+    pub fn kcl_inputs(&self) -> &[KclInput] {
+        self.kcl_record.as_deref().unwrap_or(&[])
     }
 
     /// The scenario.
@@ -328,7 +359,8 @@ impl Simulation {
         let mut sample = None;
         if k.is_multiple_of(self.periods.kcl) {
             if let Some(seen) = self.vision.estimate() {
-                if let Some(a) = self.start_action.take() {
+                let action = self.start_action.take();
+                if let Some(a) = action {
                     self.controller.set_action(a, t)?;
                 }
                 let v = self.navigation.velocity();
@@ -337,6 +369,16 @@ impl Simulation {
                     a.copy_from_slice(v.as_slice());
                     a
                 });
+                if let Some(record) = self.kcl_record.as_mut() {
+                    record.push(KclInput {
+                        time: t,
+                        q: self.encoders.q().to_vec(),
+                        vehicle: self.navigation.pose(),
+                        object: seen,
+                        vehicle_velocity: measured,
+                        action,
+                    });
+                }
                 self.vehicle_reference = self.kcl(t, seen, measured)?;
             }
             sample = Some(self.sample(t, &q_true, &vehicle_true, &velocity_true)?);

@@ -83,10 +83,13 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
                     }
                 }
             }
-            scratch.factor.compute(mat, d, spectral, T::zero())?;
+            let v = combine(xt, &times(&a2, &work.e, m), m).into();
+            // P(M̃) is applied to this one vector: no eigenvectors needed
+            let once = &mut scratch.once;
+            let z = scratch
+                .factor
+                .compute_apply(mat, d, spectral, T::zero(), &v, once)?;
             info.merge(&scratch.factor.info);
-            let v = combine(xt, &times(&a2, &work.e, m), m);
-            let z = scratch.factor.apply(&v.into());
             dots(xt, &SVector::from(z), m)
         };
 

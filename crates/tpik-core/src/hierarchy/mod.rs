@@ -35,6 +35,7 @@ pub use rows::LevelRows;
 
 use crate::error::{Error, Input, Result, finite_param};
 use crate::linalg::dense::{combine, gram_cols_into, gram_rows_into};
+use crate::linalg::eigen::Once;
 use crate::linalg::spectral::{Factor, FactorInfo, Fail, Spectral};
 use crate::regularization::Regularization;
 use crate::scalar::Real;
@@ -125,6 +126,8 @@ pub(crate) struct Scratch<T, const N: usize> {
     /// iCAT's `M̃ = B̃ᵀB̃ + η KᵀK` and its factorization.
     pub(crate) mat: SMatrix<T, N, N>,
     pub(crate) factor: Factor<T, N>,
+    /// The workspace of `P(M̃)`'s one product ([`Factor::compute_apply`]).
+    pub(crate) once: Once<T, N>,
     /// The pseudo-inverse behind `X#`.
     pub(crate) rows: RowPinv<T, N>,
 }
@@ -205,6 +208,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             scratch: Scratch {
                 mat: SMatrix::zeros(),
                 factor: Factor::new(),
+                once: Once::new(),
                 rows: RowPinv {
                     gram: SMatrix::zeros(),
                     factor: Factor::new(),

@@ -54,7 +54,15 @@ pub(crate) fn symmetric<T: Real, const K: usize>(
     }
     let mut e = [T::zero(); K];
     tridiagonalize(v, k, w, &mut e);
-    let ok = ql(v, k, w, &mut e);
+    let ok = ql(k, w, &mut e, |i, c, s| {
+        for kk in 0..k {
+            let hk = v[(kk, i + 1)];
+            let vk = v[(kk, i)];
+            v[(kk, i + 1)] = s * vk + c * hk;
+            v[(kk, i)] = c * vk - s * hk;
+        }
+        true
+    });
     for x in w.iter_mut().take(k) {
         *x *= scale;
     }
@@ -64,6 +72,20 @@ pub(crate) fn symmetric<T: Real, const K: usize>(
 /// Householder reduction of the symmetric `v` to tridiagonal form (diagonal `d`,
 /// sub-diagonal `e[1..]`), accumulating the orthogonal transformation in `v`.
 fn tridiagonalize<T: Real, const K: usize>(
+    v: &mut SMatrix<T, K, K>,
+    n: usize,
+    d: &mut [T; K],
+    e: &mut [T; K],
+) {
+    reduce(v, n, d, e);
+    accumulate(v, n, d, e);
+}
+
+/// The reduction of [`tridiagonalize`] (EISPACK `tred2`'s first half): the tridiagonal's
+/// diagonal is left on `v`'s, its sub-diagonal in `e[1..]`; for `j ≥ 1` the reflector
+/// `Pⱼ = I - uⱼuⱼᵀ/hⱼ` on coordinates `0..j` has `uⱼ` in column `j` of `v` (rows `0..j`) and
+/// `hⱼ = d[j]` (0: the identity), and `v = Q T Qᵀ` with `Q = P_{n-1} ⋯ P₁`.
+fn reduce<T: Real, const K: usize>(
     v: &mut SMatrix<T, K, K>,
     n: usize,
     d: &mut [T; K],
@@ -132,6 +154,15 @@ fn tridiagonalize<T: Real, const K: usize>(
         }
         d[i] = h;
     }
+}
+
+/// Forms `Q` of [`reduce`] in `v` and moves the diagonal into `d`.
+fn accumulate<T: Real, const K: usize>(
+    v: &mut SMatrix<T, K, K>,
+    n: usize,
+    d: &mut [T; K],
+    e: &mut [T; K],
+) {
     for i in 0..n - 1 {
         v[(n - 1, i)] = v[(i, i)];
         v[(i, i)] = T::one();
@@ -162,12 +193,14 @@ fn tridiagonalize<T: Real, const K: usize>(
     e[0] = T::zero();
 }
 
-/// Implicit QL iterations on the tridiagonal `(d, e)`, rotating the eigenvectors in `v`.
+/// Implicit QL iterations on the tridiagonal `(d, e)`; every plane rotation of the
+/// eigenvector matrix `U ← U G` (columns `i`, `i + 1`: `c`, `s`) goes to `rotate`, which
+/// returns false to stop (then so does `ql`).
 fn ql<T: Real, const K: usize>(
-    v: &mut SMatrix<T, K, K>,
     n: usize,
     d: &mut [T; K],
     e: &mut [T; K],
+    mut rotate: impl FnMut(usize, T, T) -> bool,
 ) -> bool {
     for i in 1..n {
         e[i - 1] = e[i];
@@ -194,7 +227,7 @@ fn ql<T: Real, const K: usize>(
                 }
                 let mut g = d[l];
                 let mut p = (d[l + 1] - g) / (e[l] + e[l]);
-                let mut r = p.hypot(T::one());
+                let mut r = norm2(p, T::one());
                 if p < T::zero() {
                     r = -r;
                 }
@@ -219,17 +252,14 @@ fn ql<T: Real, const K: usize>(
                     s2 = s;
                     g = c * e[i];
                     h = c * p;
-                    r = p.hypot(e[i]);
+                    r = norm2(p, e[i]);
                     e[i + 1] = s * r;
                     s = e[i] / r;
                     c = p / r;
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
-                    for kk in 0..n {
-                        let hk = v[(kk, i + 1)];
-                        let vk = v[(kk, i)];
-                        v[(kk, i + 1)] = s * vk + c * hk;
-                        v[(kk, i)] = c * vk - s * hk;
+                    if !rotate(i, c, s) {
+                        return false;
                     }
                 }
                 p = -s * s2 * c3 * el1 * e[l] / dl1;
@@ -244,6 +274,187 @@ fn ql<T: Real, const K: usize>(
         e[l] = T::zero();
     }
     d.iter().take(n).all(|x| x.finite())
+}
+
+/// `√(a² + b²)` with one square root where the squares stay well inside the exponent range
+/// (always, on the scaled matrices but for extreme gradings), `hypot` otherwise: libm's
+/// `hypot` was a third of the QL iterations' instructions.
+#[inline(always)]
+fn norm2<T: Real>(a: T, b: T) -> T {
+    let s = a * a + b * b;
+    if s > T::lit(1e-30) && s < T::lit(1e30) {
+        s.sqrt()
+    } else {
+        a.hypot(b)
+    }
+}
+
+/// Workspace of [`function_times`]: the reduced matrix with its reflectors, room for
+/// rotations beyond the caller's, and the QL sweeps (at most `4K`, three times what the
+/// TRIDENT stack's decompositions take). The rotations go to the caller's two `K×K`
+/// matrices first (`K²`), then here (`K²/2` more): 1.5`K²` in all, where the TRIDENT
+/// stack's 13×13 decompositions take up to 148 (0.88`K²`) in its closed-loop run and 198
+/// (1.17`K²`) over 10 000 adversarial states. One needing more falls back to the caller's
+/// full decomposition.
+pub(crate) struct Once<T, const K: usize> {
+    v: SMatrix<T, K, K>,
+    extra: SMatrix<T, K, K>,
+    /// Each sweep's first (highest) rotation index and its count.
+    sweeps: [[(u8, u8); K]; 4],
+}
+
+impl<T: Real, const K: usize> Once<T, K> {
+    pub(crate) fn new() -> Self {
+        const { assert!(K <= 256, "rotation indices are stored as u8") };
+        Self {
+            v: SMatrix::zeros(),
+            extra: SMatrix::zeros(),
+            sweeps: [[(0, 0); K]; 4],
+        }
+    }
+}
+
+/// `out = f(A) v` for the symmetric leading `k×k` block of `a` (lower triangle read), with
+/// `f` called once per eigenvalue, without forming eigenvectors: `A = Q T Qᵀ` by [`reduce`]
+/// (reflectors kept), `T = U Λ Uᵀ` by [`ql`] (rotations kept in `store`, then in `ws`), and
+/// `f(A) v = Q U f(Λ) Uᵀ Qᵀ v` as reflections and rotations of one vector, when one
+/// product is all a caller needs. Returns false, with
+/// `f` not called, on non-finite input, an eigenvalue that did not converge, or more
+/// rotations or sweeps than the workspace holds: the caller then takes the full
+/// decomposition.
+pub(crate) fn function_times<T: Real, const K: usize>(
+    ws: &mut Once<T, K>,
+    a: &SMatrix<T, K, K>,
+    k: usize,
+    v: &[T; K],
+    mut f: impl FnMut(T) -> T,
+    out: &mut [T; K],
+    store: [&mut SMatrix<T, K, K>; 2],
+) -> bool {
+    let mut scale = T::zero();
+    for j in 0..k {
+        for i in j..k {
+            let x = a[(i, j)].abs();
+            if !x.finite() {
+                return false;
+            }
+            if x > scale {
+                scale = x;
+            }
+        }
+    }
+    *out = [T::zero(); K];
+    if k == 0 {
+        return true;
+    }
+    if scale == T::zero() {
+        let w = f(T::zero());
+        for i in 0..k {
+            out[i] = w * v[i];
+        }
+        return true;
+    }
+    let inv = T::one() / scale;
+    let Once {
+        v: m,
+        extra,
+        sweeps,
+    } = ws;
+    for j in 0..k {
+        for i in j..k {
+            let x = a[(i, j)] * inv;
+            m[(i, j)] = x;
+            m[(j, i)] = x;
+        }
+    }
+    let (mut d, mut e) = ([T::zero(); K], [T::zero(); K]);
+    reduce(m, k, &mut d, &mut e);
+    let h = d;
+    for i in 0..k {
+        d[i] = m[(i, i)];
+    }
+    e[0] = T::zero();
+    // x = Qᵀ v = P₁ ⋯ P_{k-1} v
+    let mut x = *v;
+    for j in (1..k).rev() {
+        reflect(m, j, h[j], &mut x);
+    }
+    // x ← Uᵀ x as the rotations come (each G acts on x as on a row of U), kept for U
+    let [s0, s1] = store;
+    let (s0, s1, extra) = (s0.as_mut_slice(), s1.as_mut_slice(), extra.as_mut_slice());
+    // a sweep runs i = m-1 down to l: `next` is the index that continues the current one
+    let (mut len, mut nsweeps, mut next) = (0, 0, usize::MAX);
+    let ok = ql(k, &mut d, &mut e, |i, c, s| {
+        if len == K * K + K * K / 2 {
+            return false;
+        }
+        if i != next {
+            if nsweeps == 4 * K {
+                return false;
+            }
+            sweeps[nsweeps / K][nsweeps % K] = (i as u8, 0);
+            nsweeps += 1;
+        }
+        sweeps[(nsweeps - 1) / K][(nsweeps - 1) % K].1 += 1;
+        next = i.wrapping_sub(1);
+        let (xi, xj) = (x[i], x[i + 1]);
+        x[i + 1] = s * xi + c * xj;
+        x[i] = c * xi - s * xj;
+        if len < K * K {
+            (s0[len], s1[len]) = (c, s);
+        } else {
+            let r = 2 * (len - K * K);
+            (extra[r], extra[r + 1]) = (c, s);
+        }
+        len += 1;
+        true
+    });
+    if !ok {
+        return false;
+    }
+    for i in 0..k {
+        x[i] *= f(d[i] * scale);
+    }
+    // U x = G₁ ⋯ G_len x, the last rotation first
+    let mut r = len;
+    for w in (0..nsweeps).rev() {
+        let (top, count) = sweeps[w / K][w % K];
+        let bottom = top as usize + 1 - count as usize;
+        for i in bottom..=top as usize {
+            r -= 1;
+            let (c, s) = if r < K * K {
+                (s0[r], s1[r])
+            } else {
+                let q = 2 * (r - K * K);
+                (extra[q], extra[q + 1])
+            };
+            let (xi, xj) = (x[i], x[i + 1]);
+            x[i] = c * xi + s * xj;
+            x[i + 1] = c * xj - s * xi;
+        }
+    }
+    // Q x = P_{k-1} ⋯ P₁ x
+    for j in 1..k {
+        reflect(m, j, h[j], &mut x);
+    }
+    out[..k].copy_from_slice(&x[..k]);
+    true
+}
+
+/// `x ← (I - uuᵀ/h) x` on coordinates `0..j`, `u` column `j` of `m` (nothing when `h = 0`).
+fn reflect<T: Real, const K: usize>(m: &SMatrix<T, K, K>, j: usize, h: T, x: &mut [T; K]) {
+    if h == T::zero() {
+        return;
+    }
+    let u = &m.as_slice()[j * K..j * K + j];
+    let mut g = T::zero();
+    for (ui, xi) in u.iter().zip(x.iter()) {
+        g += *ui * *xi;
+    }
+    let g = g / h;
+    for (ui, xi) in u.iter().zip(x.iter_mut()) {
+        *xi -= g * *ui;
+    }
 }
 
 #[cfg(test)]
@@ -274,6 +485,100 @@ mod tests {
             t[(i, i)] = (i % 2) as f64;
         }
         check(t);
+    }
+
+    /// `function_times` against `V f(Λ) Vᵀ v` written out from cyclic Jacobi's decomposition
+    /// (an independent algorithm) and against closed forms: `f(s) = s` gives `A v`,
+    /// `f(s) = 1` gives `v`.
+    #[test]
+    fn one_product_equals_the_full_decomposition_s() {
+        let b = SMatrix::<f64, 9, 9>::from_fn(|i, j| ((i * 5 + j * 7) % 11) as f64 * 0.2 - 1.0);
+        let u = SMatrix::<f64, 9, 3>::from_fn(|i, j| (i + 4 * j) as f64 * 0.1 - 0.9);
+        let mut tiny = SMatrix::<f64, 9, 9>::zeros();
+        tiny[(8, 8)] = 1e-9;
+        let v = core::array::from_fn(|i| (i as f64 * 0.7).sin() + 0.1);
+        let g = |s: f64| if s > 1e-8 { s / (s * s + 1e-4) } else { 0.0 };
+        let mut ws = Once::<f64, 9>::new();
+        let (mut s0, mut s1) = (SMatrix::<f64, 9, 9>::zeros(), SMatrix::<f64, 9, 9>::zeros());
+        for m in [
+            b * b.transpose(),
+            u * u.transpose(),
+            u * u.transpose() + tiny,
+        ] {
+            for k in [9, 6, 1] {
+                let mut vecs = SMatrix::<f64, 9, 9>::zeros();
+                let mut lam = m;
+                assert!(crate::linalg::jacobi::eigen(&mut lam, k, &mut vecs));
+                let mut want = [0.0; 9];
+                for c in 0..k {
+                    let p: f64 = (0..k).map(|i| vecs[(i, c)] * v[i]).sum::<f64>() * g(lam[(c, c)]);
+                    for i in 0..k {
+                        want[i] += vecs[(i, c)] * p;
+                    }
+                }
+                let mut got = [0.0; 9];
+                let mut calls = 0;
+                let f = |s| {
+                    calls += 1;
+                    g(s)
+                };
+                assert!(function_times(
+                    &mut ws,
+                    &m,
+                    k,
+                    &v,
+                    f,
+                    &mut got,
+                    [&mut s0, &mut s1]
+                ));
+                assert_eq!(calls, k);
+                let scale = want.iter().fold(1e-300_f64, |a, b| a.max(b.abs()));
+                for i in 0..9 {
+                    assert!(
+                        (got[i] - want[i]).abs() <= 1e-12 * scale,
+                        "k {k}: {got:?} vs {want:?}"
+                    );
+                }
+                let mut av = [0.0; 9];
+                assert!(function_times(
+                    &mut ws,
+                    &m,
+                    k,
+                    &v,
+                    |s| s,
+                    &mut av,
+                    [&mut s0, &mut s1]
+                ));
+                let mut one = [0.0; 9];
+                assert!(function_times(
+                    &mut ws,
+                    &m,
+                    k,
+                    &v,
+                    |_| 1.0,
+                    &mut one,
+                    [&mut s0, &mut s1]
+                ));
+                for i in 0..k {
+                    let direct: f64 = (0..k).map(|j| m[(i.max(j), i.min(j))] * v[j]).sum();
+                    assert!((av[i] - direct).abs() <= 1e-12 * m.norm() * 10.0, "{av:?}");
+                    assert!((one[i] - v[i]).abs() <= 1e-13, "{one:?}");
+                }
+                assert!(av[k..].iter().chain(&one[k..]).all(|x| *x == 0.0));
+            }
+        }
+        let mut bad = b;
+        bad[(3, 2)] = f64::NAN;
+        let mut out = [0.0; 9];
+        assert!(!function_times(
+            &mut ws,
+            &bad,
+            9,
+            &v,
+            |s| s,
+            &mut out,
+            [&mut s0, &mut s1]
+        ));
     }
 
     #[test]

@@ -121,6 +121,8 @@ enum Mode {
     Shifted,
     /// `f(S) = V f(Λ) Vᵀ`.
     Eigen,
+    /// `f(S) v` left to [`Factor::compute_apply`]'s one product.
+    Deferred,
 }
 
 /// Why a factorization failed.
@@ -145,6 +147,8 @@ pub(crate) struct Factor<T, const K: usize> {
     /// eigen-function values
     w: [T; K],
     scale: T,
+    /// Inside [`Factor::compute_apply`]: the eigen branch defers to one product.
+    once: bool,
     pub(crate) info: FactorInfo<T>,
 }
 
@@ -159,8 +163,50 @@ impl<T: Real, const K: usize> Factor<T, K> {
             g: SMatrix::zeros(),
             w: [T::zero(); K],
             scale: T::one(),
+            once: false,
             info: FactorInfo::none(),
         }
+    }
+
+    /// `f(S) v` for one `v`: [`compute`](Self::compute) then [`apply`](Self::apply), except
+    /// that where the bell is active the eigen-decomposition gives way to one product
+    /// ([`eigen::function_times`]: no eigenvectors formed).
+    pub(crate) fn compute_apply(
+        &mut self,
+        m: &SMatrix<T, K, K>,
+        k: usize,
+        f: Spectral<T>,
+        floor: T,
+        v: &[T; K],
+        ws: &mut eigen::Once<T, K>,
+    ) -> Result<[T; K], Fail> {
+        self.once = true;
+        let computed = self.compute(m, k, f, floor);
+        self.once = false;
+        computed?;
+        if self.mode != Mode::Deferred {
+            return Ok(self.apply(v));
+        }
+        let mut out = [T::zero(); K];
+        let Self { info, l, g, .. } = self;
+        let once = eigen::function_times(
+            ws,
+            m,
+            k,
+            v,
+            |s| {
+                note_eigenvalue(info, &f, s);
+                f.eval(s)
+            },
+            &mut out,
+            [l, g],
+        );
+        if once {
+            self.info.eigen = true;
+            return Ok(out);
+        }
+        self.eigen(m, k, &f)?;
+        Ok(self.apply(v))
     }
 
     /// Factorizes the leading `k×k` block of `m` (lower triangle read) for `f`. The reported
@@ -195,7 +241,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
             self.l[(0, 0)] = T::one();
             self.r = 1;
             self.mode = Mode::Eigen;
-            self.note_eigenvalue(&f, s);
+            note_eigenvalue(&mut self.info, &f, s);
             self.info.rank = usize::from(s > floor);
             return Ok(());
         }
@@ -259,17 +305,11 @@ impl<T: Real, const K: usize> Factor<T, K> {
         Ok(())
     }
 
-    fn note_eigenvalue(&mut self, f: &Spectral<T>, s: T) {
-        let p = f.penalty(s);
-        if p > T::zero() {
-            self.info.regularized += 1;
-            if p > self.info.max_penalty {
-                self.info.max_penalty = p;
-            }
-        }
-    }
-
     fn eigen(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
+        if self.once {
+            self.mode = Mode::Deferred;
+            return Ok(());
+        }
         let mut lambda = [T::zero(); K];
         if !eigen::symmetric(m, k, &mut self.l, &mut lambda) {
             // QL's sweep bound can be hit on extremely graded matrices; cyclic Jacobi converges
@@ -285,7 +325,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
         self.info.eigen = true;
         for i in 0..k {
             self.w[i] = f.eval(lambda[i]);
-            self.note_eigenvalue(f, lambda[i]);
+            note_eigenvalue(&mut self.info, f, lambda[i]);
         }
         self.mode = Mode::Eigen;
         Ok(())
@@ -296,7 +336,8 @@ impl<T: Real, const K: usize> Factor<T, K> {
         let k = self.k;
         let mut out = [T::zero(); K];
         match self.mode {
-            Mode::Zero => {}
+            // Deferred: `compute_apply` made its one product itself
+            Mode::Zero | Mode::Deferred => {}
             Mode::Inverse => {
                 let mut x = [T::zero(); K];
                 for i in 0..k {
@@ -352,6 +393,17 @@ impl<T: Real, const K: usize> Factor<T, K> {
             }
         }
         out
+    }
+}
+
+/// Counts an eigenvalue `s` the bell of `f` penalizes in `info`.
+fn note_eigenvalue<T: Real>(info: &mut FactorInfo<T>, f: &Spectral<T>, s: T) {
+    let p = f.penalty(s);
+    if p > T::zero() {
+        info.regularized += 1;
+        if p > info.max_penalty {
+            info.max_penalty = p;
+        }
     }
 }
 
