@@ -13,7 +13,7 @@
 
 use nalgebra::SVector;
 
-use super::{Solver, Step};
+use super::{RowPinv, Scratch, Solver, Step};
 use crate::linalg::dense::{axpy, col, col_mut, combine, dots, times};
 use crate::linalg::spectral::{FactorInfo, Fail, Spectral};
 use crate::scalar::Real;
@@ -62,14 +62,20 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             .rows
             .factor_rows(bt, m, d, spectral, work.noise_floor(true))?;
         let mut info = scratch.rows.factor.info;
-        let pinv = &scratch.rows;
-        let xi_times = |u: &[T; R]| pinv.pinv(bt, m, d, &times(&a32, u, m));
+        let Scratch {
+            mat,
+            factor,
+            once,
+            rows: RowPinv { gram, factor: rows },
+        } = scratch;
+        // the Gram matrix is factored: its buffer is the spare of P(M̃)'s one product
+        let rows = &*rows;
+        let xi_times = |u: &[T; R]| RowPinv::pinv_with(rows, bt, m, d, &times(&a32, u, m));
 
         // W e = X X#Q e
         let we = if work.first {
             dots(xt, &xi_times(&work.e), m)
         } else {
-            let mat = &mut scratch.mat;
             if let Some(c) = work.identity {
                 // B̃ᵀB̃ = c²(I-K)ᵀ(I-K) = c²(I - K - Kᵀ + KᵀK)
                 let c2 = c * c;
@@ -85,11 +91,8 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             }
             let v = combine(xt, &times(&a2, &work.e, m), m).into();
             // P(M̃) is applied to this one vector: no eigenvectors needed
-            let once = &mut scratch.once;
-            let z = scratch
-                .factor
-                .compute_apply(mat, d, spectral, T::zero(), &v, once)?;
-            info.merge(&scratch.factor.info);
+            let z = factor.compute_apply(mat, d, spectral, T::zero(), &v, (once, gram))?;
+            info.merge(&factor.info);
             dots(xt, &SVector::from(z), m)
         };
 

@@ -127,7 +127,7 @@ pub(crate) struct Scratch<T, const N: usize> {
     pub(crate) mat: SMatrix<T, N, N>,
     pub(crate) factor: Factor<T, N>,
     /// The workspace of `P(M̃)`'s one product ([`Factor::compute_apply`]).
-    pub(crate) once: Once<T, N>,
+    pub(crate) once: Once<N>,
     /// The pseudo-inverse behind `X#`.
     pub(crate) rows: RowPinv<T, N>,
 }
@@ -169,15 +169,26 @@ impl<T: Real, const N: usize> RowPinv<T, N> {
         d: usize,
         u: &[T; M],
     ) -> SVector<T, N> {
+        Self::pinv_with(&self.factor, xt, m, d, u)
+    }
+
+    /// [`pinv`](Self::pinv) from the factor alone (the Gram buffer free for other work).
+    pub(crate) fn pinv_with<const M: usize>(
+        factor: &Factor<T, N>,
+        xt: &SMatrix<T, N, M>,
+        m: usize,
+        d: usize,
+        u: &[T; M],
+    ) -> SVector<T, N> {
         if m <= d {
             let mut v = [T::zero(); N];
             v[..m].copy_from_slice(&u[..m]);
-            let g = self.factor.apply(&v);
+            let g = factor.apply(&v);
             let mut gm = [T::zero(); M];
             gm[..m].copy_from_slice(&g[..m]);
             combine(xt, &gm, m)
         } else {
-            SVector::from(self.factor.apply(&combine(xt, u, m).into()))
+            SVector::from(factor.apply(&combine(xt, u, m).into()))
         }
     }
 }

@@ -289,26 +289,17 @@ fn norm2<T: Real>(a: T, b: T) -> T {
     }
 }
 
-/// Workspace of [`function_times`]: the reduced matrix with its reflectors, room for
-/// rotations beyond the caller's, and the QL sweeps (at most `4K`, three times what the
-/// TRIDENT stack's decompositions take). The rotations go to the caller's two `K×K`
-/// matrices first (`K²`), then here (`K²/2` more): 1.5`K²` in all, where the TRIDENT
-/// stack's 13×13 decompositions take up to 148 (0.88`K²`) in its closed-loop run and 198
-/// (1.17`K²`) over 10 000 adversarial states. One needing more falls back to the caller's
-/// full decomposition.
-pub(crate) struct Once<T, const K: usize> {
-    v: SMatrix<T, K, K>,
-    extra: SMatrix<T, K, K>,
+/// The QL sweeps of [`function_times`] (at most `4K`, three times what the TRIDENT stack's
+/// decompositions take): its only memory of its own, the matrices being the caller's.
+pub(crate) struct Once<const K: usize> {
     /// Each sweep's first (highest) rotation index and its count.
     sweeps: [[(u8, u8); K]; 4],
 }
 
-impl<T: Real, const K: usize> Once<T, K> {
+impl<const K: usize> Once<K> {
     pub(crate) fn new() -> Self {
         const { assert!(K <= 256, "rotation indices are stored as u8") };
         Self {
-            v: SMatrix::zeros(),
-            extra: SMatrix::zeros(),
             sweeps: [[(0, 0); K]; 4],
         }
     }
@@ -316,20 +307,22 @@ impl<T: Real, const K: usize> Once<T, K> {
 
 /// `out = f(A) v` for the symmetric leading `k×k` block of `a` (lower triangle read), with
 /// `f` called once per eigenvalue, without forming eigenvectors: `A = Q T Qᵀ` by [`reduce`]
-/// (reflectors kept), `T = U Λ Uᵀ` by [`ql`] (rotations kept in `store`, then in `ws`), and
-/// `f(A) v = Q U f(Λ) Uᵀ Qᵀ v` as reflections and rotations of one vector, when one
-/// product is all a caller needs. Returns false, with
-/// `f` not called, on non-finite input, an eigenvalue that did not converge, or more
-/// rotations or sweeps than the workspace holds: the caller then takes the full
+/// (in `work[0]`, reflectors kept), `T = U Λ Uᵀ` by [`ql`] (the rotations' cosines in
+/// `work[1]`, sines in `work[2]`), and `f(A) v = Q U f(Λ) Uᵀ Qᵀ v` as reflections and
+/// rotations of one vector, when one product is all a caller needs. Room for `K²`
+/// rotations: the TRIDENT stack's 13×13 decompositions take up to 148 (0.88`K²`) in its
+/// closed-loop run and 198 over 10 000 adversarial states. Returns false, with `f` not
+/// called and `a` untouched, on non-finite input, an eigenvalue that did not converge, or
+/// more rotations or sweeps than there is room for: the caller then takes the full
 /// decomposition.
 pub(crate) fn function_times<T: Real, const K: usize>(
-    ws: &mut Once<T, K>,
+    ws: &mut Once<K>,
     a: &SMatrix<T, K, K>,
     k: usize,
     v: &[T; K],
     mut f: impl FnMut(T) -> T,
     out: &mut [T; K],
-    store: [&mut SMatrix<T, K, K>; 2],
+    work: [&mut SMatrix<T, K, K>; 3],
 ) -> bool {
     let mut scale = T::zero();
     for j in 0..k {
@@ -355,11 +348,8 @@ pub(crate) fn function_times<T: Real, const K: usize>(
         return true;
     }
     let inv = T::one() / scale;
-    let Once {
-        v: m,
-        extra,
-        sweeps,
-    } = ws;
+    let [m, cos, sin] = work;
+    let sweeps = &mut ws.sweeps;
     for j in 0..k {
         for i in j..k {
             let x = a[(i, j)] * inv;
@@ -380,12 +370,11 @@ pub(crate) fn function_times<T: Real, const K: usize>(
         reflect(m, j, h[j], &mut x);
     }
     // x ← Uᵀ x as the rotations come (each G acts on x as on a row of U), kept for U
-    let [s0, s1] = store;
-    let (s0, s1, extra) = (s0.as_mut_slice(), s1.as_mut_slice(), extra.as_mut_slice());
+    let (cos, sin) = (cos.as_mut_slice(), sin.as_mut_slice());
     // a sweep runs i = m-1 down to l: `next` is the index that continues the current one
     let (mut len, mut nsweeps, mut next) = (0, 0, usize::MAX);
     let ok = ql(k, &mut d, &mut e, |i, c, s| {
-        if len == K * K + K * K / 2 {
+        if len == K * K {
             return false;
         }
         if i != next {
@@ -400,12 +389,7 @@ pub(crate) fn function_times<T: Real, const K: usize>(
         let (xi, xj) = (x[i], x[i + 1]);
         x[i + 1] = s * xi + c * xj;
         x[i] = c * xi - s * xj;
-        if len < K * K {
-            (s0[len], s1[len]) = (c, s);
-        } else {
-            let r = 2 * (len - K * K);
-            (extra[r], extra[r + 1]) = (c, s);
-        }
+        (cos[len], sin[len]) = (c, s);
         len += 1;
         true
     });
@@ -422,12 +406,7 @@ pub(crate) fn function_times<T: Real, const K: usize>(
         let bottom = top as usize + 1 - count as usize;
         for i in bottom..=top as usize {
             r -= 1;
-            let (c, s) = if r < K * K {
-                (s0[r], s1[r])
-            } else {
-                let q = 2 * (r - K * K);
-                (extra[q], extra[q + 1])
-            };
+            let (c, s) = (cos[r], sin[r]);
             let (xi, xj) = (x[i], x[i + 1]);
             x[i] = c * xi + s * xj;
             x[i + 1] = c * xj - s * xi;
@@ -489,34 +468,42 @@ mod tests {
 
     /// `function_times` against `V f(Λ) Vᵀ v` written out from cyclic Jacobi's decomposition
     /// (an independent algorithm) and against closed forms: `f(s) = s` gives `A v`,
-    /// `f(s) = 1` gives `v`.
+    /// `f(s) = 1` gives `v`. The 9×9 blocks sit in 12×12 storage (room for 144 rotations;
+    /// they take about 100) with NaN outside them; in 9×9 storage the first needs more
+    /// rotations than there is room for, and says so.
     #[test]
     fn one_product_equals_the_full_decomposition_s() {
         let b = SMatrix::<f64, 9, 9>::from_fn(|i, j| ((i * 5 + j * 7) % 11) as f64 * 0.2 - 1.0);
         let u = SMatrix::<f64, 9, 3>::from_fn(|i, j| (i + 4 * j) as f64 * 0.1 - 0.9);
         let mut tiny = SMatrix::<f64, 9, 9>::zeros();
         tiny[(8, 8)] = 1e-9;
-        let v = core::array::from_fn(|i| (i as f64 * 0.7).sin() + 0.1);
+        let embed = |m: SMatrix<f64, 9, 9>| {
+            SMatrix::<f64, 12, 12>::from_fn(
+                |i, j| if i < 9 && j < 9 { m[(i, j)] } else { f64::NAN },
+            )
+        };
+        let v: [f64; 12] = core::array::from_fn(|i| (i as f64 * 0.7).sin() + 0.1);
         let g = |s: f64| if s > 1e-8 { s / (s * s + 1e-4) } else { 0.0 };
-        let mut ws = Once::<f64, 9>::new();
-        let (mut s0, mut s1) = (SMatrix::<f64, 9, 9>::zeros(), SMatrix::<f64, 9, 9>::zeros());
-        for m in [
+        let mut ws = Once::<12>::new();
+        let mut w = [SMatrix::<f64, 12, 12>::zeros(); 3];
+        for m9 in [
             b * b.transpose(),
             u * u.transpose(),
             u * u.transpose() + tiny,
         ] {
+            let m = embed(m9);
             for k in [9, 6, 1] {
                 let mut vecs = SMatrix::<f64, 9, 9>::zeros();
-                let mut lam = m;
+                let mut lam = m9;
                 assert!(crate::linalg::jacobi::eigen(&mut lam, k, &mut vecs));
-                let mut want = [0.0; 9];
+                let mut want = [0.0; 12];
                 for c in 0..k {
                     let p: f64 = (0..k).map(|i| vecs[(i, c)] * v[i]).sum::<f64>() * g(lam[(c, c)]);
                     for i in 0..k {
                         want[i] += vecs[(i, c)] * p;
                     }
                 }
-                let mut got = [0.0; 9];
+                let mut got = [0.0; 12];
                 let mut calls = 0;
                 let f = |s| {
                     calls += 1;
@@ -529,17 +516,17 @@ mod tests {
                     &v,
                     f,
                     &mut got,
-                    [&mut s0, &mut s1]
+                    w.each_mut()
                 ));
                 assert_eq!(calls, k);
                 let scale = want.iter().fold(1e-300_f64, |a, b| a.max(b.abs()));
-                for i in 0..9 {
+                for i in 0..12 {
                     assert!(
                         (got[i] - want[i]).abs() <= 1e-12 * scale,
                         "k {k}: {got:?} vs {want:?}"
                     );
                 }
-                let mut av = [0.0; 9];
+                let (mut av, mut one) = ([0.0; 12], [0.0; 12]);
                 assert!(function_times(
                     &mut ws,
                     &m,
@@ -547,9 +534,8 @@ mod tests {
                     &v,
                     |s| s,
                     &mut av,
-                    [&mut s0, &mut s1]
+                    w.each_mut()
                 ));
-                let mut one = [0.0; 9];
                 assert!(function_times(
                     &mut ws,
                     &m,
@@ -557,19 +543,19 @@ mod tests {
                     &v,
                     |_| 1.0,
                     &mut one,
-                    [&mut s0, &mut s1]
+                    w.each_mut()
                 ));
                 for i in 0..k {
-                    let direct: f64 = (0..k).map(|j| m[(i.max(j), i.min(j))] * v[j]).sum();
-                    assert!((av[i] - direct).abs() <= 1e-12 * m.norm() * 10.0, "{av:?}");
+                    let direct: f64 = (0..k).map(|j| m9[(i.max(j), i.min(j))] * v[j]).sum();
+                    assert!((av[i] - direct).abs() <= 1e-12 * m9.norm() * 10.0, "{av:?}");
                     assert!((one[i] - v[i]).abs() <= 1e-13, "{one:?}");
                 }
                 assert!(av[k..].iter().chain(&one[k..]).all(|x| *x == 0.0));
             }
         }
-        let mut bad = b;
+        let mut bad = embed(b * b.transpose());
         bad[(3, 2)] = f64::NAN;
-        let mut out = [0.0; 9];
+        let mut out = [0.0; 12];
         assert!(!function_times(
             &mut ws,
             &bad,
@@ -577,8 +563,28 @@ mod tests {
             &v,
             |s| s,
             &mut out,
-            [&mut s0, &mut s1]
+            w.each_mut()
         ));
+        // 9×9 storage: room for 81 rotations, the first matrix takes about 100
+        let mut small = [SMatrix::<f64, 9, 9>::zeros(); 3];
+        let v9: [f64; 9] = core::array::from_fn(|i| v[i]);
+        let mut out9 = [0.0; 9];
+        let mut called = false;
+        let f = |s: f64| {
+            called = true;
+            s
+        };
+        let m9 = b * b.transpose();
+        assert!(!function_times(
+            &mut Once::<9>::new(),
+            &m9,
+            9,
+            &v9,
+            f,
+            &mut out9,
+            small.each_mut()
+        ));
+        assert!(!called);
     }
 
     #[test]

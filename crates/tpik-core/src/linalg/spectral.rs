@@ -170,7 +170,8 @@ impl<T: Real, const K: usize> Factor<T, K> {
 
     /// `f(S) v` for one `v`: [`compute`](Self::compute) then [`apply`](Self::apply), except
     /// that where the bell is active the eigen-decomposition gives way to one product
-    /// ([`eigen::function_times`]: no eigenvectors formed).
+    /// ([`eigen::function_times`]: no eigenvectors formed), in this factor's own matrices and
+    /// `spare`, a `K×K` scratch the caller has free.
     pub(crate) fn compute_apply(
         &mut self,
         m: &SMatrix<T, K, K>,
@@ -178,7 +179,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
         f: Spectral<T>,
         floor: T,
         v: &[T; K],
-        ws: &mut eigen::Once<T, K>,
+        (ws, spare): (&mut eigen::Once<K>, &mut SMatrix<T, K, K>),
     ) -> Result<[T; K], Fail> {
         self.once = true;
         let computed = self.compute(m, k, f, floor);
@@ -199,7 +200,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
                 f.eval(s)
             },
             &mut out,
-            [l, g],
+            [l, g, spare],
         );
         if once {
             self.info.eigen = true;
@@ -446,20 +447,37 @@ mod tests {
         out
     }
 
+    /// `compute` then `apply`, and `compute_apply`, against the eigen definition.
     fn check<const K: usize>(m: SMatrix<f64, K, K>, f: Spectral<f64>, v: [f64; K]) -> Mode {
         let mut fac = Factor::<f64, K>::new();
         fac.compute(&m, K, f, 0.0).unwrap();
+        let mode = fac.mode;
+        let info = fac.info;
         let got = fac.apply(&v);
+        let once = fac
+            .compute_apply(
+                &m,
+                K,
+                f,
+                0.0,
+                &v,
+                (&mut eigen::Once::new(), &mut SMatrix::zeros()),
+            )
+            .unwrap();
+        assert_eq!(
+            (fac.info.rank, fac.info.regularized),
+            (info.rank, info.regularized)
+        );
         let want = reference_apply(&m, &f, &v);
         let scale = want.iter().fold(1.0_f64, |a, b| a.max(b.abs()));
         for i in 0..K {
             assert!(
-                (got[i] - want[i]).abs() < 1e-10 * scale,
-                "{:?}: {got:?} vs {want:?}",
-                fac.mode
+                (got[i] - want[i]).abs() < 1e-10 * scale
+                    && (once[i] - want[i]).abs() < 1e-10 * scale,
+                "{mode:?}: {got:?}, {once:?} vs {want:?}"
             );
         }
-        fac.mode
+        mode
     }
 
     #[test]
