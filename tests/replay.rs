@@ -28,7 +28,10 @@ fn a_closed_loop_run_s_recorded_inputs_replay_to_its_velocity_references() {
         .iter()
         .position(|s| (s.time - recorded[0].time).abs() < 1e-12)
         .unwrap();
-    assert!(first > 0, "the vision's first estimate comes after the start");
+    assert!(
+        first > 0,
+        "the vision's first estimate comes after the start"
+    );
     assert_eq!(recorded.len(), samples.len() - first);
     assert!(recorded[0].action.is_some());
     assert!(recorded[1..].iter().all(|r| r.action.is_none()));
@@ -54,10 +57,18 @@ fn a_closed_loop_run_s_recorded_inputs_replay_to_its_velocity_references() {
             .unwrap()
             .y;
         for i in 0..7 {
-            assert!((y[i] - s.qdot_reference[i]).abs() < 1e-12, "t {}: {y}", r.time);
+            assert!(
+                (y[i] - s.qdot_reference[i]).abs() < 1e-12,
+                "t {}: {y}",
+                r.time
+            );
         }
         for i in 0..6 {
-            assert!((y[7 + i] - s.vehicle_reference[i]).abs() < 1e-12, "t {}: {y}", r.time);
+            assert!(
+                (y[7 + i] - s.vehicle_reference[i]).abs() < 1e-12,
+                "t {}: {y}",
+                r.time
+            );
         }
     }
 }
