@@ -154,3 +154,28 @@ fn run_time_levels_equal_typed_levels() {
     full.push(&SVector::zeros(), 1.0, 0.0).unwrap();
     assert!(full.push(&SVector::zeros(), 1.0, 0.0).is_err());
 }
+
+/// A solver reused over solves goes to the spectral path at once where a level needed it
+/// last time (its per-level memory); the result must be what a fresh solver gives, whether
+/// the memory is right (the same hierarchy again) or stale (a hierarchy whose levels certify
+/// their inverse, after one whose levels did not). Compares the solver with itself on
+/// purpose: the fresh solve is checked against the references above.
+#[test]
+fn a_reused_solver_gives_what_a_fresh_one_gives() {
+    use tpik::demo::Demo;
+    let (calm, busy) = (Demo::<f64>::new(), Demo::<f64>::transitional());
+    for (lambda, threshold, eta) in PARAMS {
+        let params = Params::icat(lambda, threshold, eta).unwrap();
+        let mut reused = Solver::<f64, 13>::new(params);
+        for demo in [&busy, &busy, &calm, &busy, &calm, &calm] {
+            let mut fresh = Solver::<f64, 13>::new(params);
+            let want = demo.solve(&mut fresh).unwrap();
+            let got = demo.solve(&mut reused).unwrap();
+            let scale = want.amax().max(1e-12);
+            assert!((got - want).amax() <= 1e-12 * scale, "{got} vs {want}");
+            for (a, b) in reused.reports().iter().zip(fresh.reports()) {
+                assert_eq!((a.rank, a.regularized), (b.rank, b.regularized));
+            }
+        }
+    }
+}

@@ -307,6 +307,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
         }
         let mut y = solve(
             &mut self.solver,
+            0,
             &self.levels[..self.level_count],
             &self.rows[..self.level_count],
             &ramps,
@@ -349,6 +350,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
             }
             let y2 = solve(
                 &mut self.solver,
+                1,
                 &self.levels[..self.level_count],
                 &self.rows[..self.level_count],
                 &ramps,
@@ -369,15 +371,17 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
     }
 }
 
-/// Solves the levels (with their transition ramps) and the least-priority level.
+/// Solves the levels (with their transition ramps) and the least-priority level, as the
+/// step's `pass` (0, or 1 for the coordination's second solve: [`Solver::reset_as`]).
 fn solve<T: Real, const N: usize, const R: usize>(
     solver: &mut Solver<T, N, 16>,
+    pass: usize,
     levels: &[LevelSpec],
     rows: &[LevelRows<T, N, R>],
     ramps: &[T],
     weights: &SVector<T, N>,
 ) -> Result<SVector<T, N>> {
-    solver.reset();
+    solver.reset_as(pass);
     for ((spec, rows), ramp) in levels.iter().zip(rows).zip(ramps) {
         if spec.equality {
             solver.equality_rows(rows, *ramp)?;

@@ -29,14 +29,20 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
                 saturation: T::one(),
             });
         }
+        // the hints follow the levels with rows, so that a skipped level shifts nothing
+        let (level, pass) = (self.filled, self.pass);
+        self.filled += 1;
         let Self {
             params,
             state,
             scratch,
             saturation,
             work,
+            spectral: hints,
             ..
         } = self;
+        let mut no_hint = false;
+        let hint = hints[pass].get_mut(level).unwrap_or(&mut no_hint);
         let spectral = Spectral::Icat(params.reg);
         let d = state.d;
         state.project(work);
@@ -91,7 +97,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             }
             let v = combine(xt, &times(&a2, &work.e, m), m).into();
             // P(M̃) is applied to this one vector: no eigenvectors needed
-            let z = factor.compute_apply(mat, d, spectral, T::zero(), &v, (once, gram))?;
+            let z = factor.compute_apply(mat, d, spectral, T::zero(), &v, (once, gram, hint))?;
             info.merge(&factor.info);
             dots(xt, &SVector::from(z), m)
         };

@@ -203,6 +203,12 @@ pub struct Solver<T: Real, const N: usize, const L: usize = 16, const R: usize =
     work: Work<T, N, R>,
     saturation: Option<Saturation<T, N>>,
     reports: [LevelReport<T>; L],
+    /// Per pass and level, whether its `M̃` last had an eigenvalue in the bell
+    /// ([`Factor::compute_apply`]'s hint; kept across solves, see [`Solver::reset_as`]).
+    spectral: [[bool; L]; 2],
+    pass: usize,
+    /// Levels with rows so far in this solve (the hints' index).
+    filled: usize,
     levels: usize,
     closed: bool,
     error: Option<Error>,
@@ -227,6 +233,9 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             },
             saturation: None,
             reports: [LevelReport::empty(0, LevelKind::Inequality, 0); L],
+            spectral: [[false; L]; 2],
+            pass: 0,
+            filled: 0,
             levels: 0,
             closed: false,
             error: None,
@@ -257,6 +266,18 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
 
     /// Starts a new solve: `ρ = 0`, `Q = I`, the saturation budget restored.
     pub fn reset(&mut self) {
+        self.reset_as(0);
+    }
+
+    /// [`reset`](Self::reset) for a solver that alternates between two hierarchies (the
+    /// arm-vehicle coordination's two solves per step): `pass` 0 or 1 (above 1 counts as 1)
+    /// keeps each one's memory of which levels needed the regularized spectral path last
+    /// time, so that it goes there at once. The same levels solved again give the same `y`
+    /// to the bit; after different ones, the path a level takes may differ, and `y` with it
+    /// by rounding only (both paths compute the same regularized inverse).
+    pub fn reset_as(&mut self, pass: usize) {
+        self.pass = pass.min(1);
+        self.filled = 0;
         self.state.reset();
         if let Some(s) = self.saturation.as_mut() {
             s.reset();

@@ -171,7 +171,11 @@ impl<T: Real, const K: usize> Factor<T, K> {
     /// `f(S) v` for one `v`: [`compute`](Self::compute) then [`apply`](Self::apply), except
     /// that where the bell is active the eigen-decomposition gives way to one product
     /// ([`eigen::function_times`]: no eigenvectors formed), in this factor's own matrices and
-    /// `spare`, a `K×K` scratch the caller has free.
+    /// `spare`, a `K×K` scratch the caller has free. `spectral` is the caller's memory of
+    /// this matrix's last call: true when it had an eigenvalue at or below the bell's
+    /// support, and then the Cholesky certificate is skipped (a failed one costs three `k³/6`
+    /// factorizations before the product, on the path a level's worst step takes); the
+    /// result is the same `f(S) v` either way.
     pub(crate) fn compute_apply(
         &mut self,
         m: &SMatrix<T, K, K>,
@@ -179,17 +183,39 @@ impl<T: Real, const K: usize> Factor<T, K> {
         f: Spectral<T>,
         floor: T,
         v: &[T; K],
-        (ws, spare): (&mut eigen::Once<K>, &mut SMatrix<T, K, K>),
+        (ws, spare, spectral): (&mut eigen::Once<K>, &mut SMatrix<T, K, K>, &mut bool),
     ) -> Result<[T; K], Fail> {
-        self.once = true;
-        let computed = self.compute(m, k, f, floor);
-        self.once = false;
-        computed?;
-        if self.mode != Mode::Deferred {
-            return Ok(self.apply(v));
+        if *spectral {
+            self.k = k;
+            self.info = FactorInfo::none();
+            self.mode = Mode::Deferred;
+            let mut max_diag = T::zero();
+            for i in 0..k {
+                let d = m[(i, i)];
+                if !d.finite() {
+                    return Err(Fail::Overflow);
+                }
+                if d > max_diag {
+                    max_diag = d;
+                }
+            }
+            if !(max_diag > T::zero()) {
+                self.mode = Mode::Zero;
+                *spectral = false;
+                return Ok([T::zero(); K]);
+            }
+        } else {
+            self.once = true;
+            let computed = self.compute(m, k, f, floor);
+            self.once = false;
+            computed?;
+            if self.mode != Mode::Deferred {
+                return Ok(self.apply(v));
+            }
         }
         let mut out = [T::zero(); K];
         let Self { info, l, g, .. } = self;
+        let (t, mut rank, mut in_bell) = (f.fast_threshold(), 0, false);
         let once = eigen::function_times(
             ws,
             m,
@@ -197,6 +223,8 @@ impl<T: Real, const K: usize> Factor<T, K> {
             v,
             |s| {
                 note_eigenvalue(info, &f, s);
+                rank += usize::from(s > floor);
+                in_bell |= s <= t;
                 f.eval(s)
             },
             &mut out,
@@ -204,8 +232,11 @@ impl<T: Real, const K: usize> Factor<T, K> {
         );
         if once {
             self.info.eigen = true;
+            self.info.rank = rank;
+            *spectral = in_bell;
             return Ok(out);
         }
+        *spectral = false;
         self.eigen(m, k, &f)?;
         Ok(self.apply(v))
     }
@@ -461,7 +492,7 @@ mod tests {
                 f,
                 0.0,
                 &v,
-                (&mut eigen::Once::new(), &mut SMatrix::zeros()),
+                (&mut eigen::Once::new(), &mut SMatrix::zeros(), &mut false),
             )
             .unwrap();
         assert_eq!(
