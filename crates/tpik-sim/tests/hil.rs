@@ -92,8 +92,12 @@ fn trident_grasps_with_the_controller_in_tpik_rt() {
     }
     println!("largest difference of the joint-rate references: {worst:.2e} rad/s");
     // a self-comparison (the same controller in and out of process): the states reach the
-    // loop through the protocol, whose decoding renormalizes the quaternions, and the closed
-    // loop amplifies those last bits over the mission to 3.1e-4 rad/s (measured)
+    // loop through the protocol bit for bit (a unit quaternion is taken as sent), so the
+    // runs agree to the bit (measured 2026-12-18: 0). When the decoding renormalized the
+    // quaternions, the closed loop amplified those last bits over the mission to 3-6e-4
+    // rad/s (growing tenfold every 0.2 s, then a jump from 1e-8 to 3e-5 at 2.46 s, a
+    // discrete event of the controller taken in one run and not the other): the bound is
+    // that of those days
     assert!(
         worst < 5e-4,
         "the remote run departs from the local one by {worst}"
