@@ -7,6 +7,9 @@
 //! again for the arm alone, the vehicle velocity taken as measured (its columns moved to the
 //! reference side), so that the arm compensates what the vehicle fails to track.
 
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+
 use nalgebra::{Isometry3, SVector, Vector6};
 
 use crate::error::{Error, Result, check_pose};
@@ -116,6 +119,62 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
                 coordinated: false,
             },
         })
+    }
+
+    /// [`new`](Self::new) built in place in `slot` (a `static`'s, say), field by field, so
+    /// that no controller-sized temporary passes through the stack: what a microcontroller
+    /// needs at start-up (the firmware's construction stack fell from 32 kB to a few).
+    pub fn new_in(
+        slot: &mut MaybeUninit<Self>,
+        model: Model<T, N, F>,
+        params: Params<T>,
+    ) -> Result<&mut Self> {
+        model.complete()?;
+        if L + 1 > 16 {
+            return Err(Error::Capacity {
+                what: "levels (the solver records 16, the least-priority one included)",
+                capacity: 15,
+            });
+        }
+        let mut weights = SVector::<T, N>::zeros();
+        for i in N - 6..N {
+            weights[i] = T::one();
+        }
+        let idle = TaskState {
+            value: T::zero(),
+            activation: T::zero(),
+        };
+        let p = slot.as_mut_ptr();
+        // SAFETY: `p` comes from a `MaybeUninit<Self>`, so it is valid for writes and aligned;
+        // every field of `Self` is written exactly once below through `addr_of_mut!` (no
+        // reference to uninitialized memory is formed, arrays element by element), and only
+        // then is the slot assumed initialized.
+        unsafe {
+            addr_of_mut!((*p).model).write(model);
+            addr_of_mut!((*p).kinematics).write(Kinematics::new());
+            addr_of_mut!((*p).levels).write([LevelSpec { equality: false }; L]);
+            addr_of_mut!((*p).level_count).write(0);
+            let tasks = addr_of_mut!((*p).tasks).cast::<Option<(AnyTask<T, N>, usize)>>();
+            for i in 0..MAX_TASKS {
+                tasks.add(i).write(None);
+            }
+            addr_of_mut!((*p).task_count).write(0);
+            addr_of_mut!((*p).states).write([idle; MAX_TASKS]);
+            let rows = addr_of_mut!((*p).rows).cast::<LevelRows<T, N, R>>();
+            for i in 0..L {
+                rows.add(i).write(LevelRows::new());
+            }
+            addr_of_mut!((*p).weights).write(weights);
+            addr_of_mut!((*p).actuated).write([true; 6]);
+            Solver::init_at(addr_of_mut!((*p).solver), params);
+            addr_of_mut!((*p).actions).write(None);
+            addr_of_mut!((*p).output).write(Output {
+                y: SVector::zeros(),
+                vehicle_reference: Vector6::zeros(),
+                coordinated: false,
+            });
+            Ok(slot.assume_init_mut())
+        }
     }
 
     /// The model.

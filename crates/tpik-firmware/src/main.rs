@@ -157,14 +157,15 @@ mod firmware {
         (result, ticks(t0, t1))
     }
 
-    /// Builds the controller into `slot`. Apart from `main`, so that the temporaries of the
-    /// construction (the core's constructors return by value) leave the stack before the steps.
+    /// Builds the controller into `slot`, in place (`Controller::new_in`: no controller-sized
+    /// temporary). Apart from `main`, so that the construction's own temporaries (the model,
+    /// one solver matrix at a time) leave the stack before the steps.
     #[inline(never)]
     fn build(
         slot: &'static mut MaybeUninit<trident::Stack<Scalar>>,
     ) -> tpik_core::Result<&'static mut trident::Stack<Scalar>> {
         let model = trident::model::<Scalar>()?;
-        let c = slot.write(trident::Stack::new(model.clone(), trident::params()?)?);
+        let c = trident::Stack::new_in(slot, model.clone(), trident::params()?)?;
         trident::configure(c, &model)?;
         Ok(c)
     }

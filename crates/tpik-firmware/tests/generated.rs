@@ -164,20 +164,25 @@ fn trident_f64_equals_the_loaders() {
     trident_matches::<f64>();
 }
 
-/// The firmware's in-place construction (`params`, `Controller::new`, `configure`) is the
-/// generated `controller()`.
+/// The firmware's in-place construction (`params`, `Controller::new_in` into a slot,
+/// `configure`) is the generated `controller()`, and so is `Controller::new`'s.
 #[test]
 fn in_place_construction_is_the_same() {
     let model = trident::model::<f32>().unwrap();
-    let mut a = trident::Stack::new(model.clone(), trident::params().unwrap()).unwrap();
-    trident::configure(&mut a, &model).unwrap();
+    let mut slot = Box::new(core::mem::MaybeUninit::<trident::Stack<f32>>::uninit());
+    let a = trident::Stack::new_in(&mut slot, model.clone(), trident::params().unwrap()).unwrap();
+    trident::configure(a, &model).unwrap();
+    let mut by_value = trident::Stack::new(model.clone(), trident::params().unwrap()).unwrap();
+    trident::configure(&mut by_value, &model).unwrap();
     let mut b = trident::controller::<f32>().unwrap();
     let m: Vec<Measured<f32>> = states::STATES.iter().map(Measured::new).collect();
     let inputs: Vec<Input<'_, f32>> = PASSES
         .iter()
         .flat_map(|pass| m.iter().map(|m| m.input(*pass)))
         .collect();
-    same_steps(&mut a, &mut b, &inputs, "in place");
+    same_steps(a, &mut b, &inputs, "in place");
+    let mut b = trident::controller::<f32>().unwrap();
+    same_steps(&mut by_value, &mut b, &inputs, "by value");
 }
 
 fn dual_matches<T: Real + Bits>() {

@@ -242,6 +242,37 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         }
     }
 
+    /// [`new`](Self::new) written field by field at `p`, with no solver-sized temporary
+    /// (for [`Controller::new_in`](crate::controller::Controller::new_in)).
+    ///
+    /// # Safety
+    /// `p` must be valid for writes and aligned; every field is written, nothing is read.
+    pub(crate) unsafe fn init_at(p: *mut Self, params: Params<T>) {
+        const { assert!(R >= N, "the solver's row capacity R must be at least N") };
+        use core::ptr::addr_of_mut;
+        // SAFETY: the caller's guarantee; `addr_of_mut!` forms no reference to the
+        // uninitialized fields, each of which is written once.
+        unsafe {
+            addr_of_mut!((*p).params).write(params);
+            addr_of_mut!((*p).state).write(State::new());
+            let scratch = addr_of_mut!((*p).scratch);
+            addr_of_mut!((*scratch).mat).write(SMatrix::zeros());
+            addr_of_mut!((*scratch).factor).write(Factor::new());
+            addr_of_mut!((*scratch).once).write(Once::new());
+            addr_of_mut!((*scratch).rows.gram).write(SMatrix::zeros());
+            addr_of_mut!((*scratch).rows.factor).write(Factor::new());
+            Work::init_at(addr_of_mut!((*p).work));
+            addr_of_mut!((*p).saturation).write(None);
+            addr_of_mut!((*p).reports).write([LevelReport::empty(0, LevelKind::Inequality, 0); L]);
+            addr_of_mut!((*p).spectral).write([[false; L]; 2]);
+            addr_of_mut!((*p).pass).write(0);
+            addr_of_mut!((*p).filled).write(0);
+            addr_of_mut!((*p).levels).write(0);
+            addr_of_mut!((*p).closed).write(false);
+            addr_of_mut!((*p).error).write(None);
+        }
+    }
+
     /// The solver's parameters.
     pub fn params(&self) -> &Params<T> {
         &self.params

@@ -66,6 +66,29 @@ impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
         }
     }
 
+    /// [`new`](Self::new) written field by field at `p` (no workspace-sized temporary).
+    ///
+    /// # Safety
+    /// `p` must be valid for writes and aligned; every field is written, nothing is read.
+    pub(crate) unsafe fn init_at(p: *mut Self) {
+        use core::ptr::addr_of_mut;
+        // SAFETY: the caller's guarantee; each field is written once, none is read.
+        unsafe {
+            addr_of_mut!((*p).jt).write(SMatrix::zeros());
+            addr_of_mut!((*p).a).write([T::zero(); R]);
+            addr_of_mut!((*p).x).write([T::zero(); R]);
+            addr_of_mut!((*p).m).write(0);
+            addr_of_mut!((*p).jc).write(SMatrix::zeros());
+            addr_of_mut!((*p).e).write([T::zero(); R]);
+            addr_of_mut!((*p).first).write(true);
+            addr_of_mut!((*p).identity).write(None);
+            addr_of_mut!((*p).xt).write(SMatrix::zeros());
+            addr_of_mut!((*p).bt).write(SMatrix::zeros());
+            addr_of_mut!((*p).xi).write(SMatrix::zeros());
+            addr_of_mut!((*p).c).write(SMatrix::zeros());
+        }
+    }
+
     fn push(&mut self, row: impl Fn(usize) -> T, a: T, x: T) -> Result<(), Fail> {
         if self.m >= R {
             return Err(Fail::Capacity);
