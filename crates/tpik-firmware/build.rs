@@ -178,7 +178,9 @@ fn stack<const N: usize>(
     .unwrap();
     writeln!(
         w,
-        "/// The controller of this stack.\npub type Stack<T> = Controller<T, N, F, L, R>;"
+        "/// The solver's rows per level: the largest level's, or the least-priority level's `N`.\n\
+         pub const S: usize = if R > N {{ R }} else {{ N }};\n\
+         /// The controller of this stack.\npub type Stack<T> = Controller<T, N, F, L, R, S>;"
     )
     .unwrap();
     writeln!(

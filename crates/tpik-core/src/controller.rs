@@ -57,13 +57,17 @@ struct LevelSpec {
     equality: bool,
 }
 
-/// The controller for `N - 6` arm joints, `F` frames, up to `L` levels of up to `R` rows.
+/// The controller for `N - 6` arm joints, `F` frames, up to `L` levels of up to `R` rows,
+/// solved with a workspace for `S` active rows per level (`S ≥ N`; a level with more active
+/// rows than `S` is named in an error). The default 32 fits every stack the loaders build;
+/// a stack sized exactly (the firmware's) takes `max(N, R)`.
 pub struct Controller<
     T: Real,
     const N: usize,
     const F: usize,
     const L: usize = 12,
     const R: usize = 16,
+    const S: usize = 32,
 > {
     model: Model<T, N, F>,
     kinematics: Kinematics<T, N, F>,
@@ -75,13 +79,13 @@ pub struct Controller<
     rows: [LevelRows<T, N, R>; L],
     weights: SVector<T, N>,
     actuated: [bool; 6],
-    solver: Solver<T, N, 16>,
+    solver: Solver<T, N, 16, S>,
     actions: Option<Actions<T, MAX_ACTIONS>>,
     output: Output<T, N>,
 }
 
-impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
-    Controller<T, N, F, L, R>
+impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, const S: usize>
+    Controller<T, N, F, L, R, S>
 {
     /// A controller with no levels, minimizing `‖v‖` last (eq. 24).
     pub fn new(model: Model<T, N, F>, params: Params<T>) -> Result<Self> {
@@ -432,8 +436,8 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize>
 
 /// Solves the levels (with their transition ramps) and the least-priority level, as the
 /// step's `pass` (0, or 1 for the coordination's second solve: [`Solver::reset_as`]).
-fn solve<T: Real, const N: usize, const R: usize>(
-    solver: &mut Solver<T, N, 16>,
+fn solve<T: Real, const N: usize, const R: usize, const S: usize>(
+    solver: &mut Solver<T, N, 16, S>,
     pass: usize,
     levels: &[LevelSpec],
     rows: &[LevelRows<T, N, R>],

@@ -98,8 +98,9 @@ pub mod support {
         const F: usize,
         const L: usize,
         const R: usize,
+        const S: usize,
     >(
-        c: &mut Controller<T, N, F, L, R>,
+        c: &mut Controller<T, N, F, L, R, S>,
         model: &Model<T, N, F>,
         joints_from_urdf: bool,
         linear: f64,

@@ -79,9 +79,17 @@ fn same_model<T: Real + Bits, const N: usize, const F: usize>(
 
 /// Both controllers step through the same inputs: the same `y`, vehicle reference, task
 /// states and reports, bit for bit.
-fn same_steps<T, const N: usize, const F: usize, const L: usize, const R: usize>(
-    generated: &mut Controller<T, N, F, L, R>,
-    loaded: &mut Controller<T, N, F, L, R>,
+fn same_steps<
+    T,
+    const N: usize,
+    const F: usize,
+    const L: usize,
+    const R: usize,
+    const S: usize,
+    const S2: usize,
+>(
+    generated: &mut Controller<T, N, F, L, R, S>,
+    loaded: &mut Controller<T, N, F, L, R, S2>,
     inputs: &[Input<'_, T>],
     what: &str,
 ) where

@@ -39,9 +39,10 @@ const MAX_BOUND: u64 = 320_000;
 /// The step with the arm-vehicle coordination (two solves): a regression bound (419 k).
 const COORDINATED_MAX_BOUND: u64 = 460_000;
 
-/// Regression bounds on the memory (measured: flash 159 KiB, RAM 28.6 KiB, 5.2 KiB of stack
-/// while stepping; while building the controller 27.9 KiB by value, 4.6 KiB in place with
-/// `Controller::new_in` since 2026-12-18, whose bound is issue 12's target).
+/// Regression bounds on the memory (measured: flash 159 KiB; RAM 28.6 KiB, 22.8 KiB since
+/// 2026-12-18 with the solver sized for the stack; 5.2 KiB of stack while stepping; while
+/// building the controller 27.9 KiB by value, 4.6 KiB in place with `Controller::new_in`
+/// since 2026-12-18, whose bound is issue 12's target).
 const FLASH_BOUND: u64 = 192 * 1024;
 const RAM_BOUND: u64 = 32 * 1024;
 const CONSTRUCTION_STACK_BOUND: u64 = 8 * 1024;
