@@ -89,21 +89,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
 {
     /// A controller with no levels, minimizing `‖v‖` last (eq. 24).
     pub fn new(model: Model<T, N, F>, params: Params<T>) -> Result<Self> {
-        model.complete()?;
-        if L + 1 > 16 {
-            return Err(Error::Capacity {
-                what: "levels (the solver records 16, the least-priority one included)",
-                capacity: 15,
-            });
-        }
-        let mut weights = SVector::<T, N>::zeros();
-        for i in N - 6..N {
-            weights[i] = T::one();
-        }
-        let idle = TaskState {
-            value: T::zero(),
-            activation: T::zero(),
-        };
+        let (weights, idle) = Self::preflight(&model)?;
         Ok(Self {
             model,
             kinematics: Kinematics::new(),
@@ -125,14 +111,9 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
         })
     }
 
-    /// [`new`](Self::new) built in place in `slot` (a `static`'s, say), field by field, so
-    /// that no controller-sized temporary passes through the stack: what a microcontroller
-    /// needs at start-up (the firmware's construction stack fell from 32 kB to a few).
-    pub fn new_in(
-        slot: &mut MaybeUninit<Self>,
-        model: Model<T, N, F>,
-        params: Params<T>,
-    ) -> Result<&mut Self> {
+    /// What both constructors check and start from: the model complete, the level count
+    /// within the solver's reports; eq. (24)'s weights on the vehicle, the idle task state.
+    fn preflight(model: &Model<T, N, F>) -> Result<(SVector<T, N>, TaskState<T>)> {
         model.complete()?;
         if L + 1 > 16 {
             return Err(Error::Capacity {
@@ -147,6 +128,36 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
         let idle = TaskState {
             value: T::zero(),
             activation: T::zero(),
+        };
+        Ok((weights, idle))
+    }
+
+    /// [`new`](Self::new) built in place in `slot` (a `static`'s, say), field by field, so
+    /// that no controller-sized temporary passes through the stack: what a microcontroller
+    /// needs at start-up (the firmware's construction stack fell from 32 kB to a few).
+    pub fn new_in(
+        slot: &mut MaybeUninit<Self>,
+        model: Model<T, N, F>,
+        params: Params<T>,
+    ) -> Result<&mut Self> {
+        let (weights, idle) = Self::preflight(&model)?;
+        // a field added to `Self` and not written below stops this from compiling
+        let _every_field = |c: &Self| {
+            let Self {
+                model: _,
+                kinematics: _,
+                levels: _,
+                level_count: _,
+                tasks: _,
+                task_count: _,
+                states: _,
+                rows: _,
+                weights: _,
+                actuated: _,
+                solver: _,
+                actions: _,
+                output: _,
+            } = c;
         };
         let p = slot.as_mut_ptr();
         // SAFETY: `p` comes from a `MaybeUninit<Self>`, so it is valid for writes and aligned;

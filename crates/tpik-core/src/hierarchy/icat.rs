@@ -38,7 +38,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             scratch,
             saturation,
             work,
-            spectral: hints,
+            hints,
             ..
         } = self;
         let mut no_hint = false;

@@ -205,7 +205,7 @@ pub struct Solver<T: Real, const N: usize, const L: usize = 16, const R: usize =
     reports: [LevelReport<T>; L],
     /// Per pass and level, whether its `M̃` last had an eigenvalue in the bell
     /// ([`Factor::compute_apply`]'s hint; kept across solves, see [`Solver::reset_as`]).
-    spectral: [[bool; L]; 2],
+    hints: [[bool; L]; 2],
     pass: usize,
     /// Levels with rows so far in this solve (the hints' index).
     filled: usize,
@@ -233,7 +233,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             },
             saturation: None,
             reports: [LevelReport::empty(0, LevelKind::Inequality, 0); L],
-            spectral: [[false; L]; 2],
+            hints: [[false; L]; 2],
             pass: 0,
             filled: 0,
             levels: 0,
@@ -250,6 +250,29 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
     pub(crate) unsafe fn init_at(p: *mut Self, params: Params<T>) {
         const { assert!(R >= N, "the solver's row capacity R must be at least N") };
         use core::ptr::addr_of_mut;
+        // a field added to these structs and not written below stops this from compiling
+        let _every_field = |s: &Self| {
+            let Self {
+                params: _,
+                state: _,
+                scratch:
+                    Scratch {
+                        mat: _,
+                        factor: _,
+                        once: _,
+                        rows: RowPinv { gram: _, factor: _ },
+                    },
+                work: _,
+                saturation: _,
+                reports: _,
+                hints: _,
+                pass: _,
+                filled: _,
+                levels: _,
+                closed: _,
+                error: _,
+            } = s;
+        };
         // SAFETY: the caller's guarantee; `addr_of_mut!` forms no reference to the
         // uninitialized fields, each of which is written once.
         unsafe {
@@ -264,7 +287,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
             Work::init_at(addr_of_mut!((*p).work));
             addr_of_mut!((*p).saturation).write(None);
             addr_of_mut!((*p).reports).write([LevelReport::empty(0, LevelKind::Inequality, 0); L]);
-            addr_of_mut!((*p).spectral).write([[false; L]; 2]);
+            addr_of_mut!((*p).hints).write([[false; L]; 2]);
             addr_of_mut!((*p).pass).write(0);
             addr_of_mut!((*p).filled).write(0);
             addr_of_mut!((*p).levels).write(0);

@@ -72,6 +72,23 @@ impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
     /// `p` must be valid for writes and aligned; every field is written, nothing is read.
     pub(crate) unsafe fn init_at(p: *mut Self) {
         use core::ptr::addr_of_mut;
+        // a field added to `Work` and not written below stops this from compiling
+        let _every_field = |w: &Self| {
+            let Self {
+                jt: _,
+                a: _,
+                x: _,
+                m: _,
+                jc: _,
+                e: _,
+                first: _,
+                identity: _,
+                xt: _,
+                bt: _,
+                xi: _,
+                c: _,
+            } = w;
+        };
         // SAFETY: the caller's guarantee; each field is written once, none is read.
         unsafe {
             addr_of_mut!((*p).jt).write(SMatrix::zeros());

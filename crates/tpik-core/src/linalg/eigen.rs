@@ -24,18 +24,9 @@ pub(crate) fn symmetric<T: Real, const K: usize>(
         return true;
     }
     // work on a / max|aᵢⱼ| so that squares cannot overflow
-    let mut scale = T::zero();
-    for j in 0..k {
-        for i in j..k {
-            let x = a[(i, j)].abs();
-            if !x.finite() {
-                return false;
-            }
-            if x > scale {
-                scale = x;
-            }
-        }
-    }
+    let Some(scale) = max_abs_lower(a, k) else {
+        return false;
+    };
     if scale == T::zero() {
         v.fill(T::zero());
         for i in 0..k {
@@ -44,14 +35,7 @@ pub(crate) fn symmetric<T: Real, const K: usize>(
         }
         return true;
     }
-    let inv = T::one() / scale;
-    for j in 0..k {
-        for i in j..k {
-            let x = a[(i, j)] * inv;
-            v[(i, j)] = x;
-            v[(j, i)] = x;
-        }
-    }
+    copy_scaled(a, k, T::one() / scale, v);
     let mut e = [T::zero(); K];
     tridiagonalize(v, k, w, &mut e);
     let ok = ql(k, w, &mut e, |i, c, s| {
@@ -67,6 +51,41 @@ pub(crate) fn symmetric<T: Real, const K: usize>(
         *x *= scale;
     }
     ok
+}
+
+/// `max |aᵢⱼ|` over the lower triangle of the leading `k×k` block; `None` if an entry is
+/// not finite.
+fn max_abs_lower<T: Real, const K: usize>(a: &SMatrix<T, K, K>, k: usize) -> Option<T> {
+    let mut scale = T::zero();
+    for j in 0..k {
+        for i in j..k {
+            let x = a[(i, j)].abs();
+            if !x.finite() {
+                return None;
+            }
+            if x > scale {
+                scale = x;
+            }
+        }
+    }
+    Some(scale)
+}
+
+/// The leading `k×k` block of the symmetric `a` (lower triangle read) times `inv`, both
+/// triangles, into `out`.
+fn copy_scaled<T: Real, const K: usize>(
+    a: &SMatrix<T, K, K>,
+    k: usize,
+    inv: T,
+    out: &mut SMatrix<T, K, K>,
+) {
+    for j in 0..k {
+        for i in j..k {
+            let x = a[(i, j)] * inv;
+            out[(i, j)] = x;
+            out[(j, i)] = x;
+        }
+    }
 }
 
 /// Householder reduction of the symmetric `v` to tridiagonal form (diagonal `d`,
@@ -324,18 +343,9 @@ pub(crate) fn function_times<T: Real, const K: usize>(
     out: &mut [T; K],
     work: [&mut SMatrix<T, K, K>; 3],
 ) -> bool {
-    let mut scale = T::zero();
-    for j in 0..k {
-        for i in j..k {
-            let x = a[(i, j)].abs();
-            if !x.finite() {
-                return false;
-            }
-            if x > scale {
-                scale = x;
-            }
-        }
-    }
+    let Some(scale) = max_abs_lower(a, k) else {
+        return false;
+    };
     *out = [T::zero(); K];
     if k == 0 {
         return true;
@@ -347,16 +357,9 @@ pub(crate) fn function_times<T: Real, const K: usize>(
         }
         return true;
     }
-    let inv = T::one() / scale;
     let [m, cos, sin] = work;
     let sweeps = &mut ws.sweeps;
-    for j in 0..k {
-        for i in j..k {
-            let x = a[(i, j)] * inv;
-            m[(i, j)] = x;
-            m[(j, i)] = x;
-        }
-    }
+    copy_scaled(a, k, T::one() / scale, m);
     let (mut d, mut e) = ([T::zero(); K], [T::zero(); K]);
     reduce(m, k, &mut d, &mut e);
     let h = d;

@@ -147,8 +147,6 @@ pub(crate) struct Factor<T, const K: usize> {
     /// eigen-function values
     w: [T; K],
     scale: T,
-    /// Inside [`Factor::compute_apply`]: the eigen branch defers to one product.
-    once: bool,
     pub(crate) info: FactorInfo<T>,
 }
 
@@ -163,7 +161,6 @@ impl<T: Real, const K: usize> Factor<T, K> {
             g: SMatrix::zeros(),
             w: [T::zero(); K],
             scale: T::one(),
-            once: false,
             info: FactorInfo::none(),
         }
     }
@@ -188,27 +185,14 @@ impl<T: Real, const K: usize> Factor<T, K> {
         if *spectral {
             self.k = k;
             self.info = FactorInfo::none();
-            self.mode = Mode::Deferred;
-            let mut max_diag = T::zero();
-            for i in 0..k {
-                let d = m[(i, i)];
-                if !d.finite() {
-                    return Err(Fail::Overflow);
-                }
-                if d > max_diag {
-                    max_diag = d;
-                }
-            }
-            if !(max_diag > T::zero()) {
+            if !(max_diagonal(m, k)? > T::zero()) {
                 self.mode = Mode::Zero;
                 *spectral = false;
                 return Ok([T::zero(); K]);
             }
+            self.mode = Mode::Deferred;
         } else {
-            self.once = true;
-            let computed = self.compute(m, k, f, floor);
-            self.once = false;
-            computed?;
+            self.factorize(m, k, f, floor, true)?;
             if self.mode != Mode::Deferred {
                 return Ok(self.apply(v));
             }
@@ -251,19 +235,23 @@ impl<T: Real, const K: usize> Factor<T, K> {
         f: Spectral<T>,
         floor: T,
     ) -> Result<(), Fail> {
+        self.factorize(m, k, f, floor, false)
+    }
+
+    /// [`compute`](Self::compute); with `defer`, where the eigen-decomposition would run the
+    /// mode is left [`Mode::Deferred`] for [`compute_apply`](Self::compute_apply)'s product.
+    fn factorize(
+        &mut self,
+        m: &SMatrix<T, K, K>,
+        k: usize,
+        f: Spectral<T>,
+        floor: T,
+        defer: bool,
+    ) -> Result<(), Fail> {
         self.k = k;
         self.info = FactorInfo::none();
         self.mode = Mode::Zero;
-        let mut max_diag = T::zero();
-        for i in 0..k {
-            let d = m[(i, i)];
-            if !d.finite() {
-                return Err(Fail::Overflow);
-            }
-            if d > max_diag {
-                max_diag = d;
-            }
-        }
+        let max_diag = max_diagonal(m, k)?;
         if !(max_diag > T::zero()) {
             return Ok(());
         }
@@ -302,6 +290,10 @@ impl<T: Real, const K: usize> Factor<T, K> {
             cholesky::factor(&mut shifted, r, t)
         };
         if !certified {
+            if defer {
+                self.mode = Mode::Deferred;
+                return Ok(());
+            }
             return self.eigen(m, k, &f);
         }
         if f.alpha() != T::one() {
@@ -338,10 +330,6 @@ impl<T: Real, const K: usize> Factor<T, K> {
     }
 
     fn eigen(&mut self, m: &SMatrix<T, K, K>, k: usize, f: &Spectral<T>) -> Result<(), Fail> {
-        if self.once {
-            self.mode = Mode::Deferred;
-            return Ok(());
-        }
         let mut lambda = [T::zero(); K];
         if !eigen::symmetric(m, k, &mut self.l, &mut lambda) {
             // QL's sweep bound can be hit on extremely graded matrices; cyclic Jacobi converges
@@ -426,6 +414,22 @@ impl<T: Real, const K: usize> Factor<T, K> {
         }
         out
     }
+}
+
+/// The largest diagonal entry of the leading `k×k` block (0 for none positive); a
+/// non-finite one is an overflow.
+fn max_diagonal<T: Real, const K: usize>(m: &SMatrix<T, K, K>, k: usize) -> Result<T, Fail> {
+    let mut max_diag = T::zero();
+    for i in 0..k {
+        let d = m[(i, i)];
+        if !d.finite() {
+            return Err(Fail::Overflow);
+        }
+        if d > max_diag {
+            max_diag = d;
+        }
+    }
+    Ok(max_diag)
 }
 
 /// Counts an eigenvalue `s` the bell of `f` penalizes in `info`.
