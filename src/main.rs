@@ -17,10 +17,13 @@ use tpik::sim::remote::Remote;
 use tpik::sim::scenario::GoalKind;
 use tpik::sim::{Run, Scenario, Simulation};
 
-/// The simulated TRIDENT mission (or, with --kinematic, the kinematic grasp).
+/// The simulated TRIDENT mission (or, with --kinematic, the kinematic grasp; `campaign`:
+/// many runs).
 #[derive(Parser, Debug)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// A built-in scenario (trident, station_keeping, dual_arm_transport) or a scenario file.
     #[arg(long, default_value = "trident")]
     scenario: String,
@@ -72,6 +75,13 @@ struct Args {
     /// Kinematic grasp: print a line every this many seconds.
     #[arg(long, default_value_t = 1.0, requires = "kinematic")]
     every: f64,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Many runs of a scenario (seeds × swept fields) on every core: a CSV table, a JSON
+    /// summary and plots in --out.
+    Campaign(campaign_job::CampaignArgs),
 }
 
 /// `KEY=VALUE`, the value read as TOML if it is TOML, else as a string.
@@ -358,6 +368,161 @@ fn simulate(args: &Args) -> ExitCode {
     }
 }
 
+/// `tpik campaign`: many runs on every core, their table, summary and figures.
+mod campaign_job {
+    use std::path::PathBuf;
+    use std::process::ExitCode;
+    use std::time::Instant;
+
+    use indicatif::{ProgressBar, ProgressStyle};
+    use tpik::sim::campaign::{self, Options, Sweep};
+
+    #[derive(clap::Args, Debug)]
+    pub struct CampaignArgs {
+        /// A built-in scenario (trident, station_keeping, dual_arm_transport) or a scenario file.
+        #[arg(long, default_value = "trident")]
+        scenario: String,
+        /// The seeds: A..B (B excluded), A..=B, or one seed.
+        #[arg(long, default_value = "0..10")]
+        seeds: String,
+        /// A swept field, KEY=START:STOP:COUNT (evenly spaced, both ends included) or
+        /// KEY=V1,V2,...; repeat for more (every combination runs), e.g.
+        /// `current.mean.0=0.0:0.3:7` (an array's element by its index).
+        #[arg(long = "sweep", value_name = "SPEC")]
+        sweep: Vec<String>,
+        /// Override a scenario field in every run, as for the mission (`KEY=VALUE`).
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = super::parse_override)]
+        set: Vec<(String, toml::Value)>,
+        /// Longest simulated time of each run, s (overrides the scenario's `duration`).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Worker threads (0: every core).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Folder of the table (campaign.csv), the summary (campaign.json) and the plots.
+        #[arg(long, default_value = "out/campaign")]
+        out: PathBuf,
+        /// Draw no plots.
+        #[arg(long)]
+        no_plots: bool,
+    }
+
+    /// 0 if every run succeeded, 1 if some did not, 2 on an error before or after the runs.
+    pub fn main(args: &CampaignArgs) -> ExitCode {
+        let error = |message: &dyn std::fmt::Display| {
+            eprintln!("tpik campaign: {message}");
+            ExitCode::from(2)
+        };
+        let sweeps: Vec<Sweep> = match args.sweep.iter().map(|s| Sweep::parse(s)).collect() {
+            Ok(s) => s,
+            Err(e) => return error(&e),
+        };
+        let seeds = match campaign::parse_seeds(&args.seeds) {
+            Ok(s) => s,
+            Err(e) => return error(&e),
+        };
+        let mut overrides = args.set.clone();
+        if let Some(d) = args.duration {
+            overrides.push(("duration".into(), toml::Value::Float(d)));
+        }
+        let seeds: Vec<u64> = seeds.collect();
+        let jobs = match campaign::plan(&args.scenario, &seeds, &sweeps, &overrides) {
+            Ok(j) => j,
+            Err(e) => return error(&e),
+        };
+        if let Err(e) = std::fs::create_dir_all(&args.out) {
+            return error(&format!("{}: {e}", args.out.display()));
+        }
+        let workers = match args.jobs {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        };
+        println!(
+            "tpik campaign: scenario {}, {} runs on {} worker{}",
+            args.scenario,
+            jobs.len(),
+            workers,
+            if workers == 1 { "" } else { "s" }
+        );
+        let bar = ProgressBar::new(jobs.len() as u64);
+        let style = ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] [{bar:40.cyan/blue}] {pos}/{len} runs, {msg} (eta {eta})",
+        )
+        .map(|s| s.progress_chars("=> "))
+        .unwrap_or_else(|_| ProgressStyle::default_bar());
+        bar.set_style(style);
+        let ok = std::sync::atomic::AtomicUsize::new(0);
+        let started = Instant::now();
+        let rows = campaign::run(
+            &jobs,
+            &Options {
+                workers,
+                stop: None,
+            },
+            &|row, done, _| {
+                let n = ok.fetch_add(
+                    usize::from(row.success),
+                    std::sync::atomic::Ordering::Relaxed,
+                ) + usize::from(row.success);
+                bar.set_message(format!("{n} succeeded"));
+                bar.set_position(done as u64);
+            },
+        );
+        bar.finish_and_clear();
+        let wall = started.elapsed().as_secs_f64();
+        let swept: Vec<String> = sweeps.iter().map(|s| s.key.clone()).collect();
+        let csv = args.out.join("campaign.csv");
+        if let Err(e) = std::fs::write(&csv, campaign::to_csv(&rows)) {
+            return error(&format!("{}: {e}", csv.display()));
+        }
+        let summary = campaign::summary_json(&rows, &swept, wall);
+        let json = args.out.join("campaign.json");
+        let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+        if let Err(e) = std::fs::write(&json, text + "\n") {
+            return error(&format!("{}: {e}", json.display()));
+        }
+        let succeeded = rows.iter().filter(|r| r.success).count();
+        let failed = rows.iter().filter(|r| r.error.is_some()).count();
+        println!(
+            "{succeeded} of {} runs succeeded ({:.1} %), {failed} failed to simulate; {wall:.1} s, {:.1} runs per minute",
+            rows.len(),
+            100.0 * succeeded as f64 / rows.len().max(1) as f64,
+            rows.len() as f64 * 60.0 / wall.max(1e-9)
+        );
+        for key in &swept {
+            let rates: Vec<String> = campaign::success_by(&rows, key)
+                .iter()
+                .map(|(v, s, n)| format!("{v}: {s}/{n}"))
+                .collect();
+            println!("success by {key}: {}", rates.join(", "));
+        }
+        for r in rows.iter().filter(|r| r.error.is_some()) {
+            println!(
+                "run {} (seed {}): {}",
+                r.index,
+                r.seed,
+                r.error.as_deref().unwrap_or("")
+            );
+        }
+        println!("table: {}\nsummary: {}", csv.display(), json.display());
+        if !args.no_plots {
+            match tpik::plots::campaign(&rows, &swept, &args.out) {
+                Ok(paths) => {
+                    for p in paths {
+                        println!("plot: {}", p.display());
+                    }
+                }
+                Err(e) => return error(&format!("plots: {e}")),
+            }
+        }
+        if succeeded == rows.len() {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        }
+    }
+}
+
 /// The kinematic grasp, as the main job was before the simulator.
 mod kinematic_job {
     use std::process::ExitCode;
@@ -474,7 +639,9 @@ mod kinematic_job {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    if args.kinematic {
+    if let Some(Command::Campaign(c)) = &args.command {
+        campaign_job::main(c)
+    } else if args.kinematic {
         kinematic_job::main(&args)
     } else {
         simulate(&args)

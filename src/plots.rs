@@ -446,3 +446,169 @@ fn range(values: impl Iterator<Item = f64>) -> Range<f64> {
     };
     (lo - pad)..(hi + pad)
 }
+
+/// The campaign figures' files.
+pub const CAMPAIGN_GOAL_TIMES: &str = "campaign_goal_times.png";
+/// Worst joint margin per run.
+pub const CAMPAIGN_MARGINS: &str = "campaign_margins.png";
+
+/// A campaign's figures into `dir` (made if missing): the success rate against each swept
+/// key (`campaign_success_<key>.png`), the ECDF of the goal times, the worst joint margin
+/// of every run.
+pub fn campaign(
+    rows: &[tpik_sim::campaign::Row],
+    swept: &[String],
+    dir: &Path,
+) -> Result<Vec<PathBuf>, PlotError> {
+    if rows.is_empty() {
+        return Err(PlotError::Empty);
+    }
+    std::fs::create_dir_all(dir).map_err(|e| PlotError::Io {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut written = Vec::new();
+    for key in swept {
+        let name: String = key
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
+        let path = dir.join(format!("campaign_success_{name}.png"));
+        written.push(success_rate(rows, key, &path)?);
+    }
+    written.push(goal_times(rows, &dir.join(CAMPAIGN_GOAL_TIMES))?);
+    written.push(margins(rows, &dir.join(CAMPAIGN_MARGINS))?);
+    Ok(written)
+}
+
+/// The success rate per value of `key` (values that are not numbers: in order, 0, 1, ...).
+fn success_rate(
+    rows: &[tpik_sim::campaign::Row],
+    key: &str,
+    path: &Path,
+) -> Result<PathBuf, PlotError> {
+    let rates = tpik_sim::campaign::success_by(rows, key);
+    let numeric = rates.iter().all(|(v, _, _)| v.parse::<f64>().is_ok());
+    let points: Vec<(f64, f64)> = rates
+        .iter()
+        .enumerate()
+        .map(|(i, (v, ok, n))| {
+            let x = if numeric {
+                v.parse().unwrap_or(i as f64)
+            } else {
+                i as f64
+            };
+            (x, *ok as f64 / (*n).max(1) as f64)
+        })
+        .collect();
+    figure(path, |root| {
+        let x = range(points.iter().map(|p| p.0));
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!("Success rate against {key} ({} runs)", rows.len()),
+                (FONT, 28),
+            )
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x, -0.02..1.02)
+            .map_err(draw(path))?;
+        let desc = if numeric {
+            key.to_string()
+        } else {
+            let names: Vec<&str> = rates.iter().map(|(v, _, _)| v.as_str()).collect();
+            format!("{key}: {}", names.join(", "))
+        };
+        mesh(&mut chart, path, &desc, "success rate")?;
+        line(
+            &mut chart,
+            path,
+            points.clone(),
+            COLORS[0],
+            2,
+            "success rate",
+        )?;
+        chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(|p| Circle::new(*p, 5, COLORS[0].filled())),
+            )
+            .map_err(draw(path))?;
+        Ok(())
+    })
+}
+
+/// The empirical distribution of the goal times of the runs that reached their goal.
+fn goal_times(rows: &[tpik_sim::campaign::Row], path: &Path) -> Result<PathBuf, PlotError> {
+    let mut times: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.goal_time)
+        .filter(|t| t.is_finite())
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let n = rows.len() as f64;
+    let mut points = vec![(times.first().copied().unwrap_or(0.0), 0.0)];
+    for (i, t) in times.iter().enumerate() {
+        points.push((*t, i as f64 / n));
+        points.push((*t, (i + 1) as f64 / n));
+    }
+    figure(path, |root| {
+        let x = range(times.iter().copied());
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "Goal times: {} of {} runs reached their goal",
+                    times.len(),
+                    rows.len()
+                ),
+                (FONT, 28),
+            )
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x, -0.02..1.02)
+            .map_err(draw(path))?;
+        mesh(
+            &mut chart,
+            path,
+            "goal reached at [s]",
+            "fraction of all runs",
+        )?;
+        line(&mut chart, path, points, COLORS[0], 2, "ECDF")?;
+        Ok(())
+    })
+}
+
+/// Every run's smallest joint-limit margin, by run.
+fn margins(rows: &[tpik_sim::campaign::Row], path: &Path) -> Result<PathBuf, PlotError> {
+    let points: Vec<(f64, f64)> = finite(rows.iter().map(|r| (r.index as f64, r.min_joint_margin)));
+    figure(path, |root| {
+        let x = range(rows.iter().map(|r| r.index as f64));
+        let y = range(points.iter().map(|p| p.1).chain([0.0]));
+        let mut chart = ChartBuilder::on(root)
+            .caption("Worst joint-limit margin of each run", (FONT, 28))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x.clone(), y)
+            .map_err(draw(path))?;
+        mesh(&mut chart, path, "run", "min joint margin [rad]")?;
+        line(
+            &mut chart,
+            path,
+            vec![(x.start, 0.0), (x.end, 0.0)],
+            RED,
+            1,
+            "limit",
+        )?;
+        chart
+            .draw_series(
+                points
+                    .iter()
+                    .map(|p| Circle::new(*p, 4, COLORS[0].filled())),
+            )
+            .map_err(draw(path))?;
+        Ok(())
+    })
+}

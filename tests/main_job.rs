@@ -213,3 +213,62 @@ fn hardware_in_the_loop_without_a_loop_exits_2_naming_it() {
         "{stderr}"
     );
 }
+
+#[test]
+fn a_campaign_writes_its_table_summary_and_plots() {
+    let out = fresh_dir("campaign");
+    let o = tpik(&[
+        "campaign",
+        "--seeds",
+        "0..2",
+        "--sweep",
+        "current.mean.0=0.1,1e300",
+        "--duration",
+        "2",
+        "--jobs",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = text(&o.stdout);
+    // the runs in a 1e300 m/s current diverge: rows with their error, exit 1 (not all succeeded)
+    assert_eq!(o.status.code(), Some(1), "{stdout}{}", text(&o.stderr));
+    assert!(stdout.contains("4 runs on 2 workers"), "{stdout}");
+    assert!(stdout.contains("2 failed to simulate"), "{stdout}");
+    assert!(
+        stdout.contains("success by current.mean.0: 0.1: 0/2, 1e300: 0/2"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 5, "{csv}");
+    assert!(csv.lines().nth(3).unwrap().contains("diverged"), "{csv}");
+    let json = std::fs::read_to_string(out.join("campaign.json")).unwrap();
+    assert!(json.contains("\"runs\": 4"), "{json}");
+    for name in [
+        "campaign_success_current_mean_0.png",
+        "campaign_goal_times.png",
+        "campaign_margins.png",
+    ] {
+        assert_eq!(png_size(&out.join(name)), (1400, 800), "{name}");
+    }
+}
+
+#[test]
+fn a_bad_campaign_spec_exits_2_naming_it() {
+    for (args, named) in [
+        (
+            &["campaign", "--sweep", "current.mean.0=0:1"][..],
+            "sweep `current.mean.0=0:1`",
+        ),
+        (
+            &["campaign", "--sweep", "current.speed=0,1"],
+            "current.speed",
+        ),
+        (&["campaign", "--seeds", "3..1"], "seeds: `3..1`"),
+    ] {
+        let o = tpik(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let stderr = text(&o.stderr);
+        assert!(stderr.contains(named), "{args:?}: {stderr}");
+    }
+}

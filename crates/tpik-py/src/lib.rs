@@ -4,6 +4,7 @@
 //! dispatches to the core's instantiation for its size (`dispatch.rs`).
 
 mod arrays;
+mod campaign;
 mod controller;
 mod dispatch;
 mod errors;

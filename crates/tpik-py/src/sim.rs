@@ -262,7 +262,7 @@ impl Run {
 }
 
 /// A Python value as a TOML value: bool, int, float, str, or a list (or tuple) of those.
-fn toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+pub(crate) fn toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
     if obj.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(obj.extract()?));
     }
@@ -307,7 +307,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Seed {
 }
 
 /// The scenario argument: a built-in name, or a path (str or os.PathLike).
-fn scenario_name(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+pub(crate) fn scenario_name(obj: &Bound<'_, PyAny>) -> PyResult<String> {
     if let Ok(s) = obj.extract::<String>() {
         return Ok(s);
     }
@@ -360,7 +360,8 @@ enum Failure {
 /// sets ``current.mean``); values are bool, int, float, str, or lists of those (anything
 /// else: ``TypeError``).
 ///
-/// The GIL is released while the simulation runs. An unknown scenario or field, a bad value
+/// The GIL is released while the simulation runs, and Ctrl-C stops it
+/// (``KeyboardInterrupt``). An unknown scenario or field, a bad value
 /// or a diverging simulation raise ``ValueError``; an error during the run says how far it
 /// got (and whether the partial log is a valid MCAP file), and the exception's ``run``
 /// attribute holds the partial :class:`Run`.
@@ -389,17 +390,18 @@ fn run_scenario(
             fields.push((path, toml_value(&v, &key)?));
         }
     }
-    let result = py.detach(|| {
+    // Ctrl-C stops the run at its next physics step and raises KeyboardInterrupt
+    let result = crate::campaign::interruptible(py, |stop| {
         let scenario = Scenario::load(&name, &fields).map_err(Failure::Setup)?;
         let duration = scenario.duration;
         let sim = Simulation::new(scenario).map_err(Failure::Setup)?;
-        sim.run(log.as_deref(), &mut |_t| {})
+        sim.run_until(log.as_deref(), &mut |_t| {}, stop)
             .map_err(|(error, partial)| Failure::Run {
                 error,
                 partial,
                 duration,
             })
-    });
+    })?;
     match result {
         Ok(run) => Run::new(py, run),
         Err(Failure::Setup(e)) => Err(value(e.to_string().trim_end())),
@@ -456,6 +458,7 @@ pub(crate) fn register(parent: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Run>()?;
     m.add_function(wrap_pyfunction!(run_scenario, &m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, &m)?)?;
+    crate::campaign::add(&m)?;
     parent.add_submodule(&m)?;
     py.import("sys")?
         .getattr("modules")?

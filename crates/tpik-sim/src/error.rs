@@ -62,6 +62,11 @@ pub enum SimError {
         /// Where, e.g. `velocity of body "wrist_b"`.
         what: String,
     },
+    /// The run was stopped from outside ([`crate::Simulation::run_until`]).
+    Stopped {
+        /// Simulated time (s).
+        time: f64,
+    },
     /// The log.
     Log(LogError),
     /// The kinematic control layer in another process (hardware in the loop) failed.
@@ -96,6 +101,7 @@ impl fmt::Display for SimError {
                 f,
                 "the simulation diverged at t = {time:.3} s: the {what} is not finite"
             ),
+            Self::Stopped { time } => write!(f, "the run was stopped at t = {time:.3} s"),
             Self::Log(e) => write!(f, "log: {e}"),
             Self::Remote { time, message } => {
                 write!(f, "the remote controller, at t = {time:.3} s: {message}")

@@ -7,10 +7,12 @@
 //! - [`plant`]: the physical system, one step of every force and of rapier;
 //! - [`thrusters`]: the vehicle's thrusters, their allocation, saturation and lag;
 //! - [`log`]: MCAP logs with Foxglove's schemas;
+//! - [`campaign`]: many runs (seeds × swept fields) on every core, one row each;
 //! - `remote` (feature `hil`): hardware in the loop, the controller in a `tpik-rt` process.
 
 pub use tpik_core as core;
 
+pub mod campaign;
 pub mod convert;
 pub mod dcl;
 pub mod error;

@@ -374,19 +374,38 @@ fn normalize(path: &Path) -> String {
 
 /// Sets `value` at the dotted `path` of a TOML table.
 fn set(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
-    let mut keys = path.split('.').peekable();
+    let keys: Vec<&str> = path.split('.').collect();
+    if keys.iter().any(|k| k.is_empty()) {
+        return Err(format!("`{path}` is not a dotted field path"));
+    }
     let mut at = table;
-    while let Some(k) = keys.next() {
-        if k.is_empty() {
-            return Err(format!("`{path}` is not a dotted field path"));
-        }
-        if keys.peek().is_none() {
+    for (i, k) in keys.iter().enumerate() {
+        if i + 1 == keys.len() {
             at.insert(k.to_string(), value);
             return Ok(());
         }
         let next = at
             .entry(k.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::Array(items) = next {
+            // `current.mean.0`: an array's element by its index, the path's last key
+            let index = keys[i + 1];
+            if i + 2 != keys.len() {
+                return Err(format!(
+                    "`{path}`: an element of the array `{k}` is a value, not a table"
+                ));
+            }
+            let n = items.len();
+            let slot = index
+                .parse::<usize>()
+                .ok()
+                .and_then(|j| items.get_mut(j))
+                .ok_or_else(|| {
+                    format!("`{index}` in `{path}`: `{k}` has {n} elements, indexed 0..{n}")
+                })?;
+            *slot = value;
+            return Ok(());
+        }
         at = next
             .as_table_mut()
             .ok_or_else(|| format!("`{k}` in `{path}` is a value, not a table"))?;

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Isometry3, Vector6};
 
@@ -554,9 +555,21 @@ impl Simulation {
     /// `progress` with the simulated time now and then. On an error the run so far comes
     /// with it (and the log is a valid file holding what was logged).
     pub fn run(
+        self,
+        log: Option<&Path>,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Run, (SimError, Box<Run>)> {
+        self.run_until(log, progress, &AtomicBool::new(false))
+    }
+
+    /// [`run`](Self::run), stopped at the next physics step once `stop` is set (from another
+    /// thread: a Ctrl-C handler, a campaign stopping): then `Err(SimError::Stopped)` with the
+    /// run so far.
+    pub fn run_until(
         mut self,
         log: Option<&Path>,
         progress: &mut dyn FnMut(f64),
+        stop: &AtomicBool,
     ) -> Result<Run, (SimError, Box<Run>)> {
         let mut run = Run::new(
             &self.scenario,
@@ -578,6 +591,9 @@ impl Simulation {
         let mut within_since: Option<f64> = None;
         let result = (|| {
             for k in 0..steps {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(SimError::Stopped { time: self.time() });
+                }
                 let log_now = self.log_due();
                 let sample = match self.step() {
                     Ok(s) => s,

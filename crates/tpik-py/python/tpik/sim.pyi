@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import os
-from typing import TypedDict
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -136,3 +137,30 @@ def run_scenario(
 
 def scenarios() -> list[str]:
     """The built-in scenarios' names."""
+
+Job = tuple[int, list[tuple[str, OverrideValue]]]
+
+def campaign_plan(
+    scenario: str | os.PathLike[str],
+    seeds: list[int],
+    sweeps: list[tuple[str, str | list[OverrideValue]]],
+    overrides: dict[str, OverrideValue] | None = None,
+) -> list[Job]:
+    """Every (seed, overrides) of a campaign, each value checked against the scenario."""
+
+def campaign_run(
+    scenario: str | os.PathLike[str], jobs: list[Job], first: int = 0, workers: int = 0
+) -> list[dict[str, object]]:
+    """Runs the jobs on `workers` threads (0: every core); one dict per run, in order."""
+
+def campaign(
+    scenario: str | os.PathLike[str],
+    seeds: int | str | Iterable[int],
+    sweep: Mapping[str, str | list[OverrideValue]] | Sequence[str] | None = None,
+    overrides: Mapping[str, OverrideValue] | None = None,
+    backend: str = "local",
+    jobs: int | None = None,
+    chunk: int | None = None,
+) -> Any:
+    """Runs every seed × swept combination; a pandas DataFrame (else a list of dicts), one
+    row per run in plan order."""
