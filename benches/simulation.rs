@@ -1,7 +1,7 @@
-//! Criterion benchmark of the simulator: the closed-loop `trident` scenario (physics at
-//! 1 kHz, sensors, the DCL and the KCL at their rates, no log) over its first 10 simulated
-//! seconds, the approach with every level at work; and the parts of one simulated
-//! millisecond. The real-time factor is 10 s over the median of `trident_closed_loop_10s`
+//! Criterion benchmark of the simulator: the closed-loop `trident` scenario (physics at the
+//! scenario's rate, sensors, the DCL and the KCL at their rates, no log) over its first 10
+//! simulated seconds, the approach with every level at work; its first simulated second; and
+//! the plant's one physics step. The real-time factor is 10 s over the median of `trident_closed_loop_10s`
 //! (`python3 benches/report.py` prints it).
 
 use std::hint::black_box;
@@ -12,21 +12,24 @@ use tpik::sim::plant::Plant;
 use tpik::sim::scenario::Scenario;
 use tpik::sim::water::hydrodynamics::HydroFile;
 
-/// Simulated steps of the closed-loop run: 10 s at 1 kHz.
-const STEPS: usize = 10_000;
-
 fn trident() -> Simulation {
     Simulation::new(Scenario::load("trident", &[]).unwrap()).unwrap()
+}
+
+/// Physics steps in `seconds` of the trident scenario.
+fn steps(seconds: f64) -> usize {
+    (seconds * Scenario::load("trident", &[]).unwrap().rates.physics).round() as usize
 }
 
 fn closed_loop(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulation");
     g.sample_size(10);
+    let n = steps(10.0);
     g.bench_function("trident_closed_loop_10s", |b| {
         b.iter_batched(
             trident,
             |mut sim| {
-                for _ in 0..STEPS {
+                for _ in 0..n {
                     black_box(sim.step().unwrap());
                 }
                 sim
@@ -39,12 +42,13 @@ fn closed_loop(c: &mut Criterion) {
 
 fn parts(c: &mut Criterion) {
     let mut g = c.benchmark_group("simulation_step");
-    // one step of the whole loop, averaged over a simulated second from the start
-    g.bench_function("closed_loop_1ms", |b| {
+    // the whole loop over its first simulated second
+    let n = steps(1.0);
+    g.bench_function("closed_loop_1s", |b| {
         b.iter_batched(
             trident,
             |mut sim| {
-                for _ in 0..1000 {
+                for _ in 0..n {
                     black_box(sim.step().unwrap());
                 }
                 sim
@@ -62,7 +66,7 @@ fn parts(c: &mut Criterion) {
         .hydrodynamics(hydro)
         .build()
         .unwrap();
-    g.bench_function("plant_1ms", |b| b.iter(|| plant.step().unwrap()));
+    g.bench_function("plant_step", |b| b.iter(|| plant.step().unwrap()));
     g.finish();
 }
 

@@ -208,10 +208,12 @@ pub struct Rates {
 }
 
 impl Default for Rates {
-    /// 1 kHz physics, 100 Hz controller, 50 Hz log.
+    /// 500 Hz physics (a 2 ms step: every closed-form test, the DCL's step responses and
+    /// the missions' outcomes hold as at 1 kHz, at 1.8× the speed; README, the simulator's
+    /// speed), 100 Hz controller, 50 Hz log.
     fn default() -> Self {
         Self {
-            physics: 1000.0,
+            physics: 500.0,
             kcl: 100.0,
             log: 50.0,
         }
