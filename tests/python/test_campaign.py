@@ -71,15 +71,16 @@ def test_ray_gives_the_same_table():
 
 
 def test_ctrl_c_stops_a_run():
+    # station keeping runs its whole 600 s (about 15 s of wall time): Ctrl-C at 0.5 s
     timer = threading.Timer(0.5, _thread.interrupt_main)
     started = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        tpik.sim.run_scenario("trident", duration=600.0)
-    assert time.perf_counter() - started < 5.0
+        tpik.sim.run_scenario("station_keeping", duration=600.0)
+    assert time.perf_counter() - started < 3.0
     timer = threading.Timer(0.5, _thread.interrupt_main)
     started = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        campaign("trident", range(100), overrides={"duration": 600.0}, jobs=2)
-    assert time.perf_counter() - started < 5.0
+        campaign("station_keeping", range(100), overrides={"duration": 600.0}, jobs=2)
+    assert time.perf_counter() - started < 3.0
