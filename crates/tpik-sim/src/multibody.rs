@@ -1015,7 +1015,6 @@ impl Multibody {
         let n = mb.ndofs();
         let mut mass = DMatrix::<f64>::zeros(n, n);
         let mut force = DVector::<f64>::zeros(n);
-        let mut j = DMatrix::<f64>::zeros(6, n);
         let mut product = DMatrix::<f64>::zeros(3, n);
         let mut points = Vec::new();
         for (b, body) in self.bodies.iter().enumerate() {
@@ -1023,21 +1022,27 @@ impl Multibody {
                 continue;
             };
             let jr = mb.body_jacobian(body.link);
-            for c in 0..n {
-                for r in 0..6 {
-                    j[(r, c)] = jr[(r, c)];
-                }
-            }
-            let (jv, jw) = (j.rows(0, 3), j.rows(3, 3));
+            // a link's Jacobian is zero past its last ancestor's degrees of freedom: the
+            // products below run over the first `k` columns only (the same sums: the columns
+            // left out add exact zeros)
+            let k = (0..n)
+                .rev()
+                .find(|&c| jr.column(c).iter().any(|v| *v != 0.0))
+                .map_or(0, |c| c + 1);
+            let (jv, jw) = (jr.fixed_rows::<3>(0), jr.fixed_rows::<3>(3));
+            let (jv, jw) = (jv.columns(0, k), jw.columns(0, k));
             let pose = self.pose(world, b);
             let r = pose.rotation.to_rotation_matrix();
             let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
             // A += m J_vᵀ J_v + J_ωᵀ I J_ω; the generalized force Jᵀ w
-            mass.gemm_tr(body.moved_mass, &jv, &jv, 1.0);
-            product.gemm(1.0, &inertia, &jw, 0.0);
-            mass.gemm_tr(1.0, &jw, &product, 1.0);
-            force.gemv_tr(1.0, &jv, &convert::vector(rb.user_force()), 1.0);
-            force.gemv_tr(1.0, &jw, &convert::vector(rb.user_torque()), 1.0);
+            let mut block = mass.view_mut((0, 0), (k, k));
+            block.gemm_tr(body.moved_mass, &jv, &jv, 1.0);
+            let mut p = product.columns_mut(0, k);
+            p.gemm(1.0, &inertia, &jw, 0.0);
+            block.gemm_tr(1.0, &jw, &p, 1.0);
+            let mut f = force.rows_mut(0, k);
+            f.gemv_tr(1.0, &jv, &convert::vector(rb.user_force()), 1.0);
+            f.gemv_tr(1.0, &jw, &convert::vector(rb.user_torque()), 1.0);
             if body.added_mass_remainder == Vector3::zeros() {
                 continue;
             }
@@ -1049,8 +1054,8 @@ impl Multibody {
             let remainder = r.matrix()
                 * Matrix3::from_diagonal(&body.added_mass_remainder)
                 * r.matrix().transpose();
-            product.gemm(1.0, &remainder, &jb, 0.0);
-            mass.gemm_tr(1.0, &jb, &product, 1.0);
+            p.gemm(1.0, &remainder, &jb, 0.0);
+            block.gemm_tr(1.0, &jb, &p, 1.0);
             points.push((body.handle, cob.coords, remainder, jb));
         }
         let Some(chol) = mass.cholesky() else {
@@ -1061,7 +1066,7 @@ impl Multibody {
         };
         let acceleration = chol.solve(&force);
         for (handle, at, remainder, jb) in points {
-            let a = &jb * &acceleration;
+            let a = &jb * acceleration.rows(0, jb.ncols());
             let f = -remainder * Vector3::new(a[0], a[1], a[2]);
             if let Some(rb) = world.bodies.get_mut(handle) {
                 rb.add_force_at_point(convert::to_vector(&f), convert::to_vector(&at), false);
