@@ -79,7 +79,7 @@ impl Sweep {
                     toml::Value::Float(if i + 1 == count && count > 1 {
                         stop
                     } else {
-                        start + (stop - start) * t
+                        tidy(start + (stop - start) * t)
                     })
                 })
                 .collect()
@@ -106,6 +106,11 @@ impl Sweep {
             values,
         })
     }
+}
+
+/// `v` to 12 significant digits: `0.0:0.6:7` gives 0.1, not 0.09999999999999999.
+fn tidy(v: f64) -> f64 {
+    format!("{v:.11e}").parse().unwrap_or(v)
 }
 
 /// One run of a campaign.

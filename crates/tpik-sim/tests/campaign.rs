@@ -21,10 +21,16 @@ fn a_range_sweep_has_its_count_of_evenly_spaced_values_both_ends_included() {
     assert_eq!(s.key, "current.mean.0");
     let v: Vec<f64> = s.values.iter().map(|v| v.as_float().unwrap()).collect();
     assert_eq!(v.len(), 4);
-    for (got, want) in v.iter().zip([0.0, 0.1, 0.2, 0.3]) {
-        assert!((got - want).abs() < 1e-15, "{v:?}");
-    }
+    assert_eq!(v, [0.0, 0.1, 0.2, 0.3]);
     assert_eq!(v[3], 0.3, "the last value is STOP exactly");
+    // the values a user reads: 0.1, not 0.09999999999999999
+    let tenths = Sweep::parse("current.mean.0=0.0:0.6:7").unwrap();
+    let v: Vec<f64> = tenths
+        .values
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect();
+    assert_eq!(v, [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
     let one = Sweep::parse("duration=5:9:1").unwrap();
     assert_eq!(one.values, vec![float(5.0)]);
     let list = Sweep::parse("vision.rate = 5, 10,20").unwrap();
