@@ -211,6 +211,17 @@ pub fn plan(
     if seeds.is_empty() {
         return Err(CampaignError::Seeds("no seeds".into()));
     }
+    // every run's seed is its own: a `seed` override or sweep would be silently replaced
+    if let Some(k) = overrides
+        .iter()
+        .map(|(k, _)| k)
+        .chain(sweeps.iter().map(|s| &s.key))
+        .find(|k| k.as_str() == "seed")
+    {
+        return Err(CampaignError::Seeds(format!(
+            "`{k}` is set by the campaign's seeds, not by an override or a sweep"
+        )));
+    }
     let check = |fields: &[(String, toml::Value)], value: Option<String>| {
         Scenario::load(scenario, fields)
             .map(|_| ())

@@ -126,6 +126,11 @@ fn the_plan_is_every_combination_seeds_fastest_and_checks_every_value_first() {
         campaign::plan("trident", &[], &[], &[]),
         Err(CampaignError::Seeds(_))
     ));
+    let seed = [Sweep::parse("seed=1,2").unwrap()];
+    let message = campaign::plan("trident", &[0], &seed, &[])
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("set by the campaign's seeds"), "{message}");
     assert!(matches!(
         campaign::plan("no_such_scenario", &[0], &[], &[]),
         Err(CampaignError::Scenario { value: None, .. })
