@@ -407,7 +407,8 @@ mod campaign_job {
         no_plots: bool,
     }
 
-    /// 0 if every run succeeded, 1 if some did not, 2 on an error before or after the runs.
+    /// 0 if every run succeeded, 1 if some did not, 2 on an error before or after the runs,
+    /// 130 when stopped by Ctrl-C (the table then holds the runs that finished).
     pub fn main(args: &CampaignArgs) -> ExitCode {
         let error = |message: &dyn std::fmt::Display| {
             eprintln!("tpik campaign: {message}");
@@ -452,12 +453,18 @@ mod campaign_job {
         .unwrap_or_else(|_| ProgressStyle::default_bar());
         bar.set_style(style);
         let ok = std::sync::atomic::AtomicUsize::new(0);
+        // Ctrl-C: the runs under way stop at their next step, and what finished is written
+        static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+        let handler = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
+        if let Err(e) = handler {
+            eprintln!("tpik campaign: no Ctrl-C handler ({e}); Ctrl-C will lose the table");
+        }
         let started = Instant::now();
         let rows = campaign::run(
             &jobs,
             &Options {
                 workers,
-                stop: None,
+                stop: Some(&STOP),
             },
             &|row, done, _| {
                 let n = ok.fetch_add(
@@ -480,6 +487,14 @@ mod campaign_job {
         let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
         if let Err(e) = std::fs::write(&json, text + "\n") {
             return error(&format!("{}: {e}", json.display()));
+        }
+        let stopped = STOP.load(std::sync::atomic::Ordering::Relaxed);
+        if stopped {
+            println!(
+                "stopped by Ctrl-C: {} of {} runs in the table (those under way with their error)",
+                rows.len(),
+                jobs.len()
+            );
         }
         let succeeded = rows.iter().filter(|r| r.success).count();
         let failed = rows.iter().filter(|r| r.error.is_some()).count();
@@ -515,7 +530,9 @@ mod campaign_job {
                 Err(e) => return error(&format!("plots: {e}")),
             }
         }
-        if succeeded == rows.len() {
+        if stopped {
+            ExitCode::from(130)
+        } else if succeeded == rows.len() {
             ExitCode::SUCCESS
         } else {
             ExitCode::FAILURE

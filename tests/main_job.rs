@@ -272,3 +272,44 @@ fn a_bad_campaign_spec_exits_2_naming_it() {
         assert!(stderr.contains(named), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn ctrl_c_stops_a_campaign_and_writes_the_runs_it_has() {
+    let out = fresh_dir("campaign_stopped");
+    let child = Command::new(env!("CARGO_BIN_EXE_tpik"))
+        .args([
+            "campaign",
+            "--scenario",
+            "station_keeping",
+            "--seeds",
+            "0..8",
+            "--jobs",
+            "2",
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("the tpik binary runs");
+    // each 630 s station-keeping run takes seconds of wall time: stop while two are under way
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let stdout = text(&o.stdout);
+    assert_eq!(o.status.code(), Some(130), "{stdout}");
+    assert!(stdout.contains("stopped by Ctrl-C"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert!(!rows.is_empty() && rows.len() < 8, "{csv}");
+    assert!(
+        rows.iter()
+            .any(|r| r.contains("the run was stopped at t =")),
+        "{csv}"
+    );
+}
