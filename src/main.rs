@@ -434,10 +434,7 @@ mod campaign_job {
         if let Err(e) = std::fs::create_dir_all(&args.out) {
             return error(&format!("{}: {e}", args.out.display()));
         }
-        let workers = match args.jobs {
-            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            n => n,
-        };
+        let workers = campaign::workers(args.jobs);
         println!(
             "tpik campaign: scenario {}, {} runs on {} worker{}",
             args.scenario,

@@ -311,13 +311,7 @@ pub fn manipulability(run: &Run, path: &Path) -> Result<PathBuf, PlotError> {
                 run.scenario
             ),
         };
-        let mut chart = ChartBuilder::on(root)
-            .caption(caption, (FONT, 28))
-            .margin(20)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(0.0..end, y.clone())
-            .map_err(draw(path))?;
+        let mut chart = whole(root, path, caption, 0.0..end, y.clone())?;
         mesh(&mut chart, path, "time [s]", "μ")?;
         let shade = RGBColor(120, 120, 120).mix(0.15);
         let transient = Rectangle::new(
@@ -350,6 +344,40 @@ pub fn manipulability(run: &Run, path: &Path) -> Result<PathBuf, PlotError> {
 
 type Chart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A chart filling the figure: its caption, the standard margins and label areas, `x` × `y`.
+fn whole<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    path: &Path,
+    caption: impl AsRef<str>,
+    x: Range<f64>,
+    y: Range<f64>,
+) -> Result<Chart<'a, 'b>, PlotError> {
+    ChartBuilder::on(root)
+        .caption(caption.as_ref(), (FONT, 28))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x, y)
+        .map_err(draw(path))
+}
+
+/// Filled circles of `radius` at `points`.
+fn dots(
+    chart: &mut Chart<'_, '_>,
+    path: &Path,
+    points: &[(f64, f64)],
+    radius: i32,
+) -> Result<(), PlotError> {
+    chart
+        .draw_series(
+            points
+                .iter()
+                .map(|p| Circle::new(*p, radius, COLORS[0].filled())),
+        )
+        .map_err(draw(path))?;
+    Ok(())
+}
 
 /// Draws one figure on a white canvas at `path` and writes it.
 fn figure(
@@ -503,16 +531,8 @@ fn success_rate(
         .collect();
     figure(path, |root| {
         let x = range(points.iter().map(|p| p.0));
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                format!("Success rate against {key} ({} runs)", rows.len()),
-                (FONT, 28),
-            )
-            .margin(20)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x, -0.02..1.02)
-            .map_err(draw(path))?;
+        let caption = format!("Success rate against {key} ({} runs)", rows.len());
+        let mut chart = whole(root, path, caption, x, -0.02..1.02)?;
         let desc = if numeric {
             key.to_string()
         } else {
@@ -528,14 +548,7 @@ fn success_rate(
             2,
             "success rate",
         )?;
-        chart
-            .draw_series(
-                points
-                    .iter()
-                    .map(|p| Circle::new(*p, 5, COLORS[0].filled())),
-            )
-            .map_err(draw(path))?;
-        Ok(())
+        dots(&mut chart, path, &points, 5)
     })
 }
 
@@ -555,20 +568,12 @@ fn goal_times(rows: &[tpik_sim::campaign::Row], path: &Path) -> Result<PathBuf, 
     }
     figure(path, |root| {
         let x = range(times.iter().copied());
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                format!(
-                    "Goal times: {} of {} runs reached their goal",
-                    times.len(),
-                    rows.len()
-                ),
-                (FONT, 28),
-            )
-            .margin(20)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x, -0.02..1.02)
-            .map_err(draw(path))?;
+        let caption = format!(
+            "Goal times: {} of {} runs reached their goal",
+            times.len(),
+            rows.len()
+        );
+        let mut chart = whole(root, path, caption, x, -0.02..1.02)?;
         mesh(
             &mut chart,
             path,
@@ -586,13 +591,8 @@ fn margins(rows: &[tpik_sim::campaign::Row], path: &Path) -> Result<PathBuf, Plo
     figure(path, |root| {
         let x = range(rows.iter().map(|r| r.index as f64));
         let y = range(points.iter().map(|p| p.1).chain([0.0]));
-        let mut chart = ChartBuilder::on(root)
-            .caption("Worst joint-limit margin of each run", (FONT, 28))
-            .margin(20)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x.clone(), y)
-            .map_err(draw(path))?;
+        let caption = "Worst joint-limit margin of each run";
+        let mut chart = whole(root, path, caption, x.clone(), y)?;
         mesh(&mut chart, path, "run", "min joint margin [rad]")?;
         line(
             &mut chart,
@@ -602,13 +602,6 @@ fn margins(rows: &[tpik_sim::campaign::Row], path: &Path) -> Result<PathBuf, Plo
             1,
             "limit",
         )?;
-        chart
-            .draw_series(
-                points
-                    .iter()
-                    .map(|p| Circle::new(*p, 4, COLORS[0].filled())),
-            )
-            .map_err(draw(path))?;
-        Ok(())
+        dots(&mut chart, path, &points, 4)
     })
 }

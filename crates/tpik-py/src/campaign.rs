@@ -12,7 +12,7 @@ use pyo3::types::{PyAny, PyDict, PyList};
 use tpik_sim::campaign::{self, Job, Options, Sweep};
 
 use crate::errors::value;
-use crate::sim::{scenario_name, toml_value};
+use crate::sim::{override_fields, scenario_name, toml_value};
 
 /// Runs `work` on a thread of its own while this one, the GIL released, waits for it and
 /// checks for signals every 50 ms: on Ctrl-C (or any signal handler raising) `stop` is set,
@@ -71,18 +71,6 @@ fn py_value<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>
     })
 }
 
-/// The overrides of a dict (keys dotted, or with `__` for `.`).
-fn fields(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, toml::Value)>> {
-    let mut out = Vec::new();
-    if let Some(kw) = overrides {
-        for (k, v) in kw.iter() {
-            let key: String = k.extract()?;
-            out.push((key.replace("__", "."), toml_value(&v, &key)?));
-        }
-    }
-    Ok(out)
-}
-
 /// The campaign's runs: every combination of the sweeps' values (the first varies slowest)
 /// for every seed, as ``(seed, [(key, value), ...])``; every value is checked against the
 /// scenario first (``ValueError`` naming the sweep and value).
@@ -117,7 +105,7 @@ fn campaign_plan<'py>(
         };
         parsed.push(sweep);
     }
-    let fixed = fields(overrides)?;
+    let fixed = override_fields(overrides)?;
     let jobs = py
         .detach(|| campaign::plan(&scenario, &seeds, &parsed, &fixed))
         .map_err(|e| value(e.to_string()))?;

@@ -295,6 +295,21 @@ pub(crate) fn toml_value(obj: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Va
     )))
 }
 
+/// Keyword overrides as scenario fields: the dotted path (`__` standing for `.`) and the
+/// value.
+pub(crate) fn override_fields(
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Vec<(String, toml::Value)>> {
+    let mut out = Vec::new();
+    if let Some(kw) = overrides {
+        for (k, v) in kw.iter() {
+            let key: String = k.extract()?;
+            out.push((key.replace("__", "."), toml_value(&v, &key)?));
+        }
+    }
+    Ok(out)
+}
+
 /// The `seed` argument as a scenario value (the scenario judges it, as any override).
 struct Seed(toml::Value);
 
@@ -383,13 +398,7 @@ fn run_scenario(
     if let Some(d) = duration {
         fields.push(("duration".into(), toml::Value::Float(d)));
     }
-    if let Some(kw) = overrides {
-        for (k, v) in kw.iter() {
-            let key: String = k.extract()?;
-            let path = key.replace("__", ".");
-            fields.push((path, toml_value(&v, &key)?));
-        }
-    }
+    fields.extend(override_fields(overrides)?);
     // Ctrl-C stops the run at its next physics step and raises KeyboardInterrupt
     let result = crate::campaign::interruptible(py, |stop| {
         let scenario = Scenario::load(&name, &fields).map_err(Failure::Setup)?;

@@ -323,6 +323,14 @@ pub struct Options<'a> {
     pub stop: Option<&'a AtomicBool>,
 }
 
+/// The worker threads for a request of `requested` (0: every core).
+pub fn workers(requested: usize) -> usize {
+    match requested {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    }
+}
+
 /// Runs `jobs` on `options.workers` threads; `progress(row, done, total)` is called from the
 /// workers after each run. Returns one row per job in plan order (fewer when stopped).
 pub fn run(
@@ -332,12 +340,7 @@ pub fn run(
 ) -> Vec<Row> {
     let never = AtomicBool::new(false);
     let stop = options.stop.unwrap_or(&never);
-    let workers = match options.workers {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        n => n,
-    }
-    .min(jobs.len())
-    .max(1);
+    let workers = workers(options.workers).min(jobs.len()).max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let rows: Mutex<Vec<Row>> = Mutex::new(Vec::with_capacity(jobs.len()));

@@ -102,35 +102,31 @@ fn the_plan_is_every_combination_seeds_fastest_and_checks_every_value_first() {
     assert!(jobs.iter().all(|j| j.overrides[0].0 == "duration"));
 
     // a value the scenario refuses, named with its sweep before anything runs
-    let bad = [Sweep::parse("current.sigma=0.01,-1").unwrap()];
-    let e = campaign::plan("trident", &[0], &bad, &[]).unwrap_err();
-    let message = e.to_string();
-    assert!(
-        message.contains("sweep current.sigma = -1") && message.contains("sigma >= 0"),
-        "{message}"
-    );
-    let typo = [Sweep::parse("current.speed=0:0.3:3").unwrap()];
-    let message = campaign::plan("trident", &[0], &typo, &[])
-        .unwrap_err()
-        .to_string();
-    assert!(
-        message.contains("current.speed") && message.contains("unknown field"),
-        "{message}"
-    );
-    let index = [Sweep::parse("current.mean.3=0,1").unwrap()];
-    let message = campaign::plan("trident", &[0], &index, &[])
-        .unwrap_err()
-        .to_string();
-    assert!(message.contains("has 3 elements"), "{message}");
+    let refused = |spec: &str| {
+        let sweep = [Sweep::parse(spec).unwrap()];
+        campaign::plan("trident", &[0], &sweep, &[])
+            .unwrap_err()
+            .to_string()
+    };
+    for (spec, named) in [
+        (
+            "current.sigma=0.01,-1",
+            &["sweep current.sigma = -1", "sigma >= 0"][..],
+        ),
+        ("current.speed=0:0.3:3", &["current.speed", "unknown field"]),
+        ("current.mean.3=0,1", &["has 3 elements"]),
+        ("seed=1,2", &["set by the campaign's seeds"]),
+    ] {
+        let message = refused(spec);
+        assert!(
+            named.iter().all(|n| message.contains(n)),
+            "{spec}: {message}"
+        );
+    }
     assert!(matches!(
         campaign::plan("trident", &[], &[], &[]),
         Err(CampaignError::Seeds(_))
     ));
-    let seed = [Sweep::parse("seed=1,2").unwrap()];
-    let message = campaign::plan("trident", &[0], &seed, &[])
-        .unwrap_err()
-        .to_string();
-    assert!(message.contains("set by the campaign's seeds"), "{message}");
     assert!(matches!(
         campaign::plan("no_such_scenario", &[0], &[], &[]),
         Err(CampaignError::Scenario { value: None, .. })
