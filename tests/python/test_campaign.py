@@ -43,6 +43,10 @@ def test_sweep_specs_seeds_and_errors():
     assert list(table["current.sigma"]) == [0, 0, 0.01, 0.01]
     ranged = tpik.sim.campaign_plan("trident", [0], [("current.mean.0", "0:0.3:4")])
     assert [o[0][1] for _, o in ranged] == pytest.approx([0.0, 0.1, 0.2, 0.3], abs=1e-15)
+    # `__` stands for `.` in a sweep's key, given its values as a range or as a list
+    for values in ("0:0.3:4", [0.0, 0.1, 0.2, 0.3]):
+        plan = tpik.sim.campaign_plan("trident", [0], [("current__mean__0", values)])
+        assert [o[0][0] for _, o in plan] == ["current.mean.0"] * 4
     with pytest.raises(ValueError, match=r"sweep current\.sigma = -1.*sigma >= 0"):
         campaign("trident", 0, sweep={"current.sigma": [0.01, -1]})
     with pytest.raises(ValueError, match="current.speed.*unknown field"):

@@ -85,7 +85,8 @@ fn campaign_plan<'py>(
 ) -> PyResult<Vec<PyJob<'py>>> {
     let scenario = scenario_name(scenario)?;
     let mut parsed = Vec::with_capacity(sweeps.len());
-    for (key, values) in &sweeps {
+    for (given, values) in &sweeps {
+        let key = given.replace("__", ".");
         let sweep = if let Ok(spec) = values.extract::<String>() {
             Sweep::parse(&format!("{key}={spec}")).map_err(|e| value(e.to_string()))?
         } else {
@@ -96,12 +97,9 @@ fn campaign_plan<'py>(
                         "sweep `{key}`: expected a list of values or a \"START:STOP:COUNT\" string"
                     ))
                 })?
-                .map(|v| toml_value(&v?, key))
+                .map(|v| toml_value(&v?, given))
                 .collect::<PyResult<Vec<_>>>()?;
-            Sweep {
-                key: key.replace("__", "."),
-                values,
-            }
+            Sweep { key, values }
         };
         parsed.push(sweep);
     }
