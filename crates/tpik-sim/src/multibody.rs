@@ -19,7 +19,8 @@
 //! `tests/python/test_pinocchio.py`).
 
 use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3, Vector6,
+    DMatrix, DVector, Isometry3, Matrix3, Matrix3x6, Matrix6, Translation3, UnitQuaternion,
+    Vector3, Vector6,
 };
 use rapier3d_f64::prelude::*;
 
@@ -110,6 +111,42 @@ pub struct Multibody {
     multibody: MultibodyIndex,
     /// The vehicle body's rapier origin in its frame (its centre of mass `moved_com`).
     root_offset: Vector3<f64>,
+    /// The added-mass solve's memory, kept from step to step (no heap once sized).
+    added_mass: Workspace,
+}
+
+/// [`Multibody::apply_added_mass_remainder`]'s matrix, right-hand side and the bodies it
+/// puts a force on.
+#[derive(Clone, Debug, Default)]
+struct Workspace {
+    mass: DMatrix<f64>,
+    force: DVector<f64>,
+    points: Vec<Remainder>,
+}
+
+/// A body with an added-mass remainder: its handle, its centre of buoyancy (world), `Q` and
+/// `P` of [`Multibody::apply_added_mass_remainder`], its index in [`Multibody::bodies`].
+#[derive(Clone, Debug)]
+struct Remainder {
+    handle: RigidBodyHandle,
+    at: Vector3<f64>,
+    q: Matrix3<f64>,
+    p: Matrix3x6<f64>,
+    body: usize,
+}
+
+impl Workspace {
+    /// Zeroes the matrix and the right-hand side at `n` degrees of freedom.
+    fn resize(&mut self, n: usize) {
+        if self.mass.nrows() != n {
+            self.mass = DMatrix::zeros(n, n);
+            self.force = DVector::zeros(n);
+        } else {
+            self.mass.fill(0.0);
+            self.force.fill(0.0);
+        }
+        self.points.clear();
+    }
 }
 
 struct Inertial {
@@ -627,6 +664,7 @@ impl Multibody {
             joints,
             multibody: index,
             root_offset,
+            added_mass: Workspace::default(),
         };
         for b in 0..this.bodies.len() {
             let link = world
@@ -667,9 +705,16 @@ impl Multibody {
         &self,
         world: &'w PhysicsWorld,
     ) -> Result<&'w rapier3d_f64::dynamics::Multibody, SimError> {
+        Self::rapier_of(self.multibody, world)
+    }
+
+    fn rapier_of(
+        index: MultibodyIndex,
+        world: &PhysicsWorld,
+    ) -> Result<&rapier3d_f64::dynamics::Multibody, SimError> {
         world
             .multibody_joints
-            .get_multibody(self.multibody)
+            .get_multibody(index)
             .ok_or_else(|| SimError::Invalid {
                 what: "multibody".into(),
                 message: "removed from the world".into(),
@@ -1002,8 +1047,11 @@ impl Multibody {
     /// `J` each body's Jacobian, `w` the wrench on it, `J_B` its centre of buoyancy's. Call it
     /// once all the step's other forces are on the bodies, right before rapier's step.
     /// Velocity-product forces and constraint impulses (joint limits, contacts, a payload's
-    /// joints) are not in `w`: they act through the isotropic part only.
-    pub fn apply_added_mass_remainder(&self, world: &mut PhysicsWorld) -> Result<(), SimError> {
+    /// joints) are not in `w`: they act through the isotropic part only. The matrix is summed
+    /// body by body as `Jᵀ M̃ J` over the body's nonzero Jacobian columns, `M̃` its spatial
+    /// mass with the remainder's share `J_B = P J`, into a workspace kept from call to call
+    /// (no heap once sized).
+    pub fn apply_added_mass_remainder(&mut self, world: &mut PhysicsWorld) -> Result<(), SimError> {
         if self
             .bodies
             .iter()
@@ -1011,65 +1059,102 @@ impl Multibody {
         {
             return Ok(());
         }
-        let mb = self.rapier(world)?;
+        let mb = Self::rapier_of(self.multibody, world)?;
         let n = mb.ndofs();
-        let mut mass = DMatrix::<f64>::zeros(n, n);
-        let mut force = DVector::<f64>::zeros(n);
-        let mut product = DMatrix::<f64>::zeros(3, n);
-        let mut points = Vec::new();
+        let ws = &mut self.added_mass;
+        ws.resize(n);
+        let Workspace {
+            mass,
+            force,
+            points,
+        } = ws;
         for (b, body) in self.bodies.iter().enumerate() {
             let Some(rb) = world.bodies.get(body.handle) else {
                 continue;
             };
-            let jr = mb.body_jacobian(body.link);
+            let jacobian = mb.body_jacobian(body.link);
             // a link's Jacobian is zero past its last ancestor's degrees of freedom: the
-            // products below run over the first `k` columns only (the same sums: the columns
-            // left out add exact zeros)
+            // sums below run over its first `k` columns only
             let k = (0..n)
                 .rev()
-                .find(|&c| jr.column(c).iter().any(|v| *v != 0.0))
+                .find(|&c| jacobian.column(c).iter().any(|v| *v != 0.0))
                 .map_or(0, |c| c + 1);
-            let (jv, jw) = (jr.fixed_rows::<3>(0), jr.fixed_rows::<3>(3));
-            let (jv, jw) = (jv.columns(0, k), jw.columns(0, k));
-            let pose = self.pose(world, b);
+            let jacobian = jacobian.columns(0, k);
+            let pose = if b == 0 {
+                convert::pose(rb.position()) * Translation3::from(-self.root_offset)
+            } else {
+                convert::pose(rb.position())
+            };
             let r = pose.rotation.to_rotation_matrix();
-            let inertia = r.matrix() * body.moved_inertia * r.matrix().transpose();
-            // A += m J_vᵀ J_v + J_ωᵀ I J_ω; the generalized force Jᵀ w
-            let mut block = mass.view_mut((0, 0), (k, k));
-            block.gemm_tr(body.moved_mass, &jv, &jv, 1.0);
-            let mut p = product.columns_mut(0, k);
-            p.gemm(1.0, &inertia, &jw, 0.0);
-            block.gemm_tr(1.0, &jw, &p, 1.0);
-            let mut f = force.rows_mut(0, k);
-            f.gemv_tr(1.0, &jv, &convert::vector(rb.user_force()), 1.0);
-            f.gemv_tr(1.0, &jw, &convert::vector(rb.user_torque()), 1.0);
-            if body.added_mass_remainder == Vector3::zeros() {
-                continue;
+            // the body's spatial mass at its centre of mass: m and I, plus the remainder
+            // Q = R Δ Rᵀ acting at the centre of buoyancy B, whose velocity is P u with
+            // P = [1, −(B − c)×]: Pᵀ Q P
+            let mut spatial = Matrix6::zeros();
+            spatial
+                .fixed_view_mut::<3, 3>(0, 0)
+                .fill_diagonal(body.moved_mass);
+            spatial
+                .fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(r.matrix() * body.moved_inertia * r.matrix().transpose()));
+            if body.added_mass_remainder != Vector3::zeros() {
+                let cob = pose * nalgebra::Point3::from(body.hydro.centre_of_buoyancy);
+                let arm = cob.coords - convert::vector(rb.center_of_mass());
+                let mut p = Matrix3x6::identity();
+                p.fixed_view_mut::<3, 3>(0, 3)
+                    .copy_from(&-arm.cross_matrix());
+                let q = r.matrix()
+                    * Matrix3::from_diagonal(&body.added_mass_remainder)
+                    * r.matrix().transpose();
+                spatial += p.transpose() * q * p;
+                points.push(Remainder {
+                    handle: body.handle,
+                    at: cob.coords,
+                    q,
+                    p,
+                    body: b,
+                });
             }
-            // the centre of buoyancy's velocity: v_c + ω × (B − c)
-            let cob = pose * nalgebra::Point3::from(body.hydro.centre_of_buoyancy);
-            let arm = cob.coords - convert::vector(rb.center_of_mass());
-            let mut jb = jv.into_owned();
-            jb.gemm(-1.0, &arm.cross_matrix(), &jw, 1.0);
-            let remainder = r.matrix()
-                * Matrix3::from_diagonal(&body.added_mass_remainder)
-                * r.matrix().transpose();
-            p.gemm(1.0, &remainder, &jb, 0.0);
-            block.gemm_tr(1.0, &jb, &p, 1.0);
-            points.push((body.handle, cob.coords, remainder, jb));
+            // (A + Σ J_Bᵀ Q J_B) += Jᵀ M J over the lower triangle; the generalized force Jᵀ w
+            let wrench = Vector6::new(
+                rb.user_force().x,
+                rb.user_force().y,
+                rb.user_force().z,
+                rb.user_torque().x,
+                rb.user_torque().y,
+                rb.user_torque().z,
+            );
+            for c in 0..k {
+                let weighted = spatial * jacobian.column(c);
+                for row in c..k {
+                    mass[(row, c)] += jacobian.column(row).dot(&weighted);
+                }
+                force[c] += jacobian.column(c).dot(&wrench);
+            }
         }
-        let Some(chol) = mass.cholesky() else {
+        // nalgebra's Cholesky in place on the workspace's matrix (it reads the lower triangle)
+        let matrix = std::mem::replace(mass, DMatrix::zeros(0, 0));
+        let Some(chol) = nalgebra::Cholesky::new(matrix) else {
+            points.clear();
             return Err(SimError::Invalid {
                 what: "multibody".into(),
                 message: "its mass matrix with the added mass is not positive definite".into(),
             });
         };
-        let acceleration = chol.solve(&force);
-        for (handle, at, remainder, jb) in points {
-            let a = &jb * acceleration.rows(0, jb.ncols());
-            let f = -remainder * Vector3::new(a[0], a[1], a[2]);
+        chol.solve_mut(force);
+        *mass = chol.unpack();
+        for Remainder {
+            handle,
+            at,
+            q,
+            p,
+            body,
+        } in points.drain(..)
+        {
+            let jacobian =
+                Self::rapier_of(self.multibody, world)?.body_jacobian(self.bodies[body].link);
+            let a = q * (p * (jacobian * &*force));
             if let Some(rb) = world.bodies.get_mut(handle) {
-                rb.add_force_at_point(convert::to_vector(&f), convert::to_vector(&at), false);
+                rb.add_force_at_point(convert::to_vector(&-a), convert::to_vector(&at), false);
             }
         }
         Ok(())
