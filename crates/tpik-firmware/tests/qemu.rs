@@ -32,7 +32,7 @@ const Y_FLOOR: f64 = 1e-3;
 
 /// The target of the firmware issue: one TRIDENT controller step in at most 250 000
 /// instructions. The median of the plain step meets it; the steps whose eigen-decompositions
-/// iterate longest do not (README, "Firmware"), so their bound is a regression bound, about
+/// iterate longest do not (docs/src/deployment.md, "Firmware"), so their bound is a regression bound, about
 /// 10 % above what they take (293 k).
 const MEDIAN_BOUND: u64 = 250_000;
 const MAX_BOUND: u64 = 320_000;

@@ -209,8 +209,8 @@ pub struct Rates {
 
 impl Default for Rates {
     /// 500 Hz physics (a 2 ms step: every closed-form test, the DCL's step responses and
-    /// the missions' outcomes hold as at 1 kHz, at 1.8× the speed; README, the simulator's
-    /// speed), 100 Hz controller, 50 Hz log.
+    /// the missions' outcomes hold as at 1 kHz, at 1.8× the speed; docs/src/performance.md,
+    /// the simulator's speed), 100 Hz controller, 50 Hz log.
     fn default() -> Self {
         Self {
             physics: 500.0,

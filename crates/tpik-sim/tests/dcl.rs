@@ -1,7 +1,8 @@
 //! The dynamic control layer's step responses on the TRIDENT vehicle-manipulator: each
 //! velocity loop settles (enters and stays within 5 % of the step) within the time the
-//! README documents. (Pitch is left out: a sustained pitch rate is resisted by the
-//! restoring moment that grows with the angle; the loop only meets short pitch transients.)
+//! book documents (docs/src/simulator.md). (Pitch is left out: a sustained pitch rate is
+//! resisted by the restoring moment that grows with the angle; the loop only meets short
+//! pitch transients.)
 
 use std::path::PathBuf;
 
