@@ -27,11 +27,11 @@ struct Args {
     /// A built-in scenario (trident, station_keeping, dual_arm_transport) or a scenario file.
     #[arg(long, default_value = "trident")]
     scenario: String,
-    /// Seed of every random process (overrides the scenario's `seed`).
-    #[arg(long)]
+    /// Seed of every random process, 0 to 2^63 - 1 (overrides the scenario's `seed`).
+    #[arg(long, allow_negative_numbers = true, value_parser = seed_value)]
     seed: Option<u64>,
     /// Longest simulated time, s (overrides the scenario's `duration`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     duration: Option<f64>,
     /// Folder of the log and the plots.
     #[arg(long, default_value = "out")]
@@ -98,6 +98,20 @@ fn parse_override(s: &str) -> Result<(String, toml::Value), String> {
         .parse::<toml::Value>()
         .unwrap_or_else(|_| toml::Value::String(value.to_string()));
     Ok((key.to_string(), value))
+}
+
+/// A seed: a whole number from 0 to the largest a scenario file holds (2^63 - 1).
+fn seed_value(text: &str) -> Result<u64, String> {
+    text.trim()
+        .parse::<u64>()
+        .ok()
+        .filter(|s| i64::try_from(*s).is_ok())
+        .ok_or_else(|| {
+            format!(
+                "a seed is a whole number from 0 to {}, got {text}",
+                i64::MAX
+            )
+        })
 }
 
 /// The scenario overrides: every --set, then --seed and --duration.
@@ -394,7 +408,7 @@ mod campaign_job {
         #[arg(long = "set", value_name = "KEY=VALUE", value_parser = super::parse_override)]
         set: Vec<(String, toml::Value)>,
         /// Longest simulated time of each run, s (overrides the scenario's `duration`).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Worker threads (0: every core).
         #[arg(long, default_value_t = 0)]

@@ -149,6 +149,37 @@ fn unknown_field_exits_2_naming_it() {
 }
 
 #[test]
+fn messages_speak_the_scenario_files_language() {
+    // a table given a number: the field's TOML kind, not the Rust type behind it
+    let run = tpik(&["--set", "current=1", "--no-log", "--no-plots"]);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("expected a table of fields"), "{stderr}");
+    assert!(!stderr.contains("Spec"), "{stderr}");
+    // the built-in scenarios as a plain list
+    let run = tpik(&["--scenario", "nope", "--no-log", "--no-plots"]);
+    let stderr = text(&run.stderr);
+    assert!(
+        stderr.contains("(trident, station_keeping, dual_arm_transport)"),
+        "{stderr}"
+    );
+    // a negative seed is a seed out of range, not an unknown option
+    for seed in ["-1", "x"] {
+        let run = tpik(&["--seed", seed, "--no-log", "--no-plots"]);
+        let stderr = text(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("a seed is a whole number from 0"),
+            "{stderr}"
+        );
+    }
+    let run = tpik(&["--duration", "-1", "--no-log", "--no-plots"]);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("duration"), "{stderr}");
+}
+
+#[test]
 fn malformed_override_exits_2() {
     let run = tpik(&["--set", "foo", "--no-log", "--no-plots"]);
     let stderr = text(&run.stderr);

@@ -118,7 +118,7 @@ def test_errors_name_the_argument():
         tpik.Hierarchy(3, algorithm="qp")
     with pytest.raises(ValueError, match="threshold"):
         tpik.Hierarchy(3, threshold=0.0)
-    with pytest.raises(ValueError, match="lambda"):
+    with pytest.raises(ValueError, match="`lam` = 0"):
         tpik.Hierarchy(3, algorithm="paper", lam=0.0)
     with pytest.raises(ValueError, match="alpha"):
         h.add_equality(np.zeros((1, 4)), np.zeros(1), 2.0)

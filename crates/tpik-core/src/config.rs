@@ -548,8 +548,9 @@ impl StackConfig {
                 element: element.into(),
                 field: field.into(),
                 message: format!(
-                    "no link \"{name}\" in robot \"{}\" (links: {:?})",
-                    names.robot, names.frames
+                    "no link \"{name}\" in robot \"{}\" (links: {})",
+                    names.robot,
+                    names.frames.join(", ")
                 ),
             })
         };

@@ -24,8 +24,8 @@ fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str, ndim: usize) -> PyResul
     }
     if arr.ndim() != ndim {
         return Err(value(format!(
-            "`{name}` must have {ndim} dimension(s), got shape {:?}",
-            arr.shape()
+            "`{name}` must have {ndim} dimension(s), got shape {}",
+            shape_text(arr.shape())
         )));
     }
     Ok(())
@@ -120,8 +120,8 @@ pub(crate) fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Iso
     let m = a.as_array();
     if m.dim() != (4, 4) {
         return Err(value(format!(
-            "`{name}` must be a 4×4 transform, got shape {:?}",
-            m.dim()
+            "`{name}` must be a 4×4 transform, got shape {}",
+            shape_text(&[m.dim().0, m.dim().1])
         )));
     }
     if m.iter().any(|v| !v.is_finite()) {
@@ -138,4 +138,15 @@ pub(crate) fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Iso
         nalgebra::Translation3::new(m[[0, 3]], m[[1, 3]], m[[2, 3]]),
         nalgebra::UnitQuaternion::from_rotation_matrix(&rot),
     ))
+}
+
+/// A shape as numpy prints it: `(13,)`, `(3, 3)`.
+pub(crate) fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => {
+            let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+            format!("({})", dims.join(", "))
+        }
+    }
 }

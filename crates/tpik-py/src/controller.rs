@@ -53,7 +53,7 @@ impl Controller {
         let inner = robot
             .inner
             .controller(stack, &robot.names, file)
-            .map_err(display)?;
+            .map_err(crate::errors::any)?;
         Ok(Self {
             inner,
             names: stack.task_names(),

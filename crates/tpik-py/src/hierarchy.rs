@@ -271,7 +271,15 @@ impl Hierarchy {
                 )));
             }
         };
-        let params = params.map_err(core)?;
+        // the core names the bell height `lambda`; from Python it is the argument `lam`
+        let params = params.map_err(|e| match e {
+            tpik_core::Error::InvalidParameter {
+                name: "lambda",
+                value: got,
+                expected,
+            } => value(format!("parameter `lam` = {got}: expected {expected}")),
+            e => core(e),
+        })?;
         let solver: Box<dyn DynSolver> = dispatch!(n_dof, N => Box::new(Typed::<N> {
             solver: Solver::new(params),
             rows: LevelRows::new(),
@@ -388,7 +396,10 @@ impl Hierarchy {
         Ok(())
     }
 
-    /// Solves the hierarchy and returns y (n,).
+    /// Solves the hierarchy and returns y (n,). It raises `ValueError` naming the level when
+    /// the levels cannot be solved (overflowing magnitudes); unlike the Rust solver, which
+    /// gives a zero `y` after an error until its next `reset`, nothing is returned then. The
+    /// levels stay until `clear()`, and an `add_*` call that raised left them as they were.
     fn solve<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let y = self
             .solver

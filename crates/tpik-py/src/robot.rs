@@ -29,8 +29,9 @@ impl Robot {
         if let Ok(name) = frame.extract::<String>() {
             return self.names.frame(&name).ok_or_else(|| {
                 value(format!(
-                    "`frame`: no link {name:?} in robot {:?} (links: {:?})",
-                    self.names.robot, self.names.frames
+                    "`frame`: no link \"{name}\" in robot \"{}\" (links: {})",
+                    self.names.robot,
+                    self.names.frames.join(", ")
                 ))
             });
         }

@@ -262,7 +262,7 @@ impl Task {
         let r = robot
             .inner
             .task_rows(&self.config, &robot.names, &q, &vehicle, &object)
-            .map_err(crate::errors::display)?;
+            .map_err(crate::errors::any)?;
         let k = r.a.len();
         Ok((
             PyArray1::from_vec(py, r.j).reshape([k, n])?,
@@ -273,7 +273,14 @@ impl Task {
         ))
     }
 
+    /// `Task.camera_centering(camera="camera", max=0.35, band=0.1, gain=1.0)`: the
+    /// constructor's name and the task's fields.
     fn __repr__(&self) -> String {
-        format!("Task({:?})", self.config)
+        let debug = format!("{:?}", self.config);
+        let fields = match (debug.find('{'), debug.rfind('}')) {
+            (Some(a), Some(b)) if a < b => debug[a + 1..b].trim().replace(": ", "="),
+            _ => String::new(),
+        };
+        format!("Task.{}({fields})", self.config.kind())
     }
 }

@@ -429,7 +429,8 @@ impl Scenario {
                         scenario: name_or_path.into(),
                         field: "name".into(),
                         message: format!(
-                            "no built-in scenario of that name ({BUILTIN_SCENARIOS:?}) and no such file"
+                            "no built-in scenario of that name ({}) and no such file",
+                            BUILTIN_SCENARIOS.join(", ")
                         ),
                     });
                 }
@@ -466,7 +467,7 @@ impl Scenario {
         let mut s =
             Scenario::deserialize(toml::Value::Table(table)).map_err(|e| SimError::Parse {
                 file: file.into(),
-                message: e.to_string(),
+                message: in_toml_terms(&e.to_string()),
             })?;
         s.directory = directory;
         s.check(file)?;
@@ -690,4 +691,20 @@ impl Scenario {
     pub fn object_size(&self) -> Vector3<f64> {
         Vector3::from(self.object.size)
     }
+}
+
+/// serde's words for what a field expected, in a scenario file's terms: "expected struct
+/// CurrentSpec" (a Rust type) becomes "expected a table of fields", "a sequence" an array.
+fn in_toml_terms(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(at) = rest.find("expected struct ") {
+        out.push_str(&rest[..at]);
+        out.push_str("expected a table of fields");
+        rest = &rest[at + "expected struct ".len()..];
+        rest = rest.trim_start_matches(|c: char| c.is_alphanumeric() || c == '_');
+    }
+    out.push_str(rest);
+    out.replace("expected a sequence", "expected an array")
+        .replace("expected a map", "expected a table")
 }

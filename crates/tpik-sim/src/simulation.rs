@@ -119,12 +119,13 @@ impl Simulation {
                         scenario: scenario.name.clone(),
                         field: "kcl.action".into(),
                         message: format!(
-                            "the stack has no action \"{name}\" (actions: {:?})",
+                            "the stack has no action \"{name}\" (actions: {})",
                             stack
                                 .actions
                                 .iter()
                                 .map(|a| a.name.as_str())
                                 .collect::<Vec<_>>()
+                                .join(", ")
                         ),
                     })?,
             ),
@@ -180,8 +181,8 @@ impl Simulation {
                         scenario: scenario.name.clone(),
                         field: format!("payload.held_by[{k}]"),
                         message: format!(
-                            "no link \"{name}\" in the model (links: {:?})",
-                            names.frames
+                            "no link \"{name}\" in the model (links: {})",
+                            names.frames.join(", ")
                         ),
                     });
                 }
@@ -200,8 +201,8 @@ impl Simulation {
                 scenario: scenario.name.clone(),
                 field: field.into(),
                 message: format!(
-                    "no link \"{name}\" in the model (links: {:?})",
-                    names.frames
+                    "no link \"{name}\" in the model (links: {})",
+                    names.frames.join(", ")
                 ),
             })
         };
