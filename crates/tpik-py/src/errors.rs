@@ -23,16 +23,16 @@ pub(crate) fn display(e: impl std::fmt::Display) -> PyErr {
 /// is `levels[i][j] (Task.kind)`, a task's own `rows` is `Task.kind`; a stack file keeps its
 /// file and element.
 pub(crate) fn any(e: tpik_core::dynamic::AnyError) -> PyErr {
-    if let tpik_core::dynamic::AnyError::Config(c) = &e {
-        if c.file == "<python>" || c.file == "<task>" {
-            let place = python_place(&c.element, c.file == "<task>");
-            let field = if c.field.is_empty() {
-                String::new()
-            } else {
-                format!(", `{}`", c.field)
-            };
-            return value(format!("{place}{field}: {}", c.message));
-        }
+    if let tpik_core::dynamic::AnyError::Config(c) = &e
+        && (c.file == "<python>" || c.file == "<task>")
+    {
+        let place = python_place(&c.element, c.file == "<task>");
+        let field = if c.field.is_empty() {
+            String::new()
+        } else {
+            format!(", `{}`", c.field)
+        };
+        return value(format!("{place}{field}: {}", c.message));
     }
     display(e)
 }
