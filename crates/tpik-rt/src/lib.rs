@@ -16,6 +16,8 @@
 //!   latency histogram, the fixed-rate schedule, the operating system (signals, RSS,
 //!   SCHED_FIFO).
 
+#![warn(missing_docs)]
+
 pub mod alloc;
 pub mod client;
 pub mod histogram;

@@ -10,6 +10,8 @@
 //! - [`campaign`]: many runs (seeds × swept fields) on every core, one row each;
 //! - `remote` (feature `hil`): hardware in the loop, the controller in a `tpik-rt` process.
 
+#![warn(missing_docs)]
+
 pub use tpik_core as core;
 
 pub mod campaign;

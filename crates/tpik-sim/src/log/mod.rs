@@ -35,18 +35,32 @@ const SCENE_UPDATE_SCHEMA: &str = include_str!("../../schemas/foxglove/SceneUpda
 #[derive(Debug, Clone, PartialEq)]
 pub enum Geometry {
     /// A box of edges `size`, centred on its origin.
-    Box { size: Vector3<f64> },
+    Box {
+        /// Its edges, m.
+        size: Vector3<f64>,
+    },
     /// A cylinder along its z, centred on its origin.
-    Cylinder { radius: f64, length: f64 },
+    Cylinder {
+        /// Its radius, m.
+        radius: f64,
+        /// Its length along z, m.
+        length: f64,
+    },
     /// A sphere centred on its origin.
-    Sphere { radius: f64 },
+    Sphere {
+        /// Its radius, m.
+        radius: f64,
+    },
 }
 
 /// A shape placed in a body's frame, with its rgba color in [0, 1].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Visual {
+    /// The shape.
     pub geometry: Geometry,
+    /// Where it sits in the body's frame.
     pub origin: Isometry3<f64>,
+    /// Red, green, blue, alpha, each in [0, 1].
     pub color: [f64; 4],
 }
 
@@ -54,7 +68,9 @@ pub struct Visual {
 /// how it looks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body {
+    /// Its frame id.
     pub frame: String,
+    /// Its shapes.
     pub visuals: Vec<Visual>,
 }
 
@@ -62,7 +78,9 @@ pub struct Body {
 /// time series, one channel per group.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Scene {
+    /// The bodies, in the order of the poses given to every frame.
     pub bodies: Vec<Body>,
+    /// The time series, one channel each.
     pub series: Vec<SeriesGroup>,
 }
 
@@ -70,8 +88,11 @@ pub struct Scene {
 /// and the task names as fields.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SeriesGroup {
+    /// The channel's topic.
     pub topic: String,
+    /// The name of its JSON schema.
     pub schema: String,
+    /// The names of its fields, one number each per message.
     pub fields: Vec<String>,
 }
 
@@ -79,23 +100,56 @@ pub struct SeriesGroup {
 #[derive(Debug)]
 pub enum LogError {
     /// The file could not be created or written.
-    Io { path: PathBuf, source: io::Error },
+    Io {
+        /// The log's path.
+        path: PathBuf,
+        /// What the operating system said.
+        source: io::Error,
+    },
     /// The scene cannot be logged as given (duplicate frames or topics, bad sizes or colors...).
-    InvalidScene { reason: String },
+    InvalidScene {
+        /// What is wrong.
+        reason: String,
+    },
     /// A slice of the wrong length, e.g. not one pose per body.
     WrongLength {
+        /// What was given.
         what: String,
+        /// The length the scene needs.
         expected: usize,
+        /// The length given.
         got: usize,
     },
     /// A NaN or infinite number, e.g. in "pose of body `wrist`" or "field `mu` of /tpik/mu".
-    NonFinite { what: String, time: f64 },
+    NonFinite {
+        /// Which number.
+        what: String,
+        /// The time of the message, s.
+        time: f64,
+    },
     /// A time that is not finite, negative, or past the 2^32 s that MCAP's times hold.
-    InvalidTime { topic: String, time: f64 },
+    InvalidTime {
+        /// The channel.
+        topic: String,
+        /// The time given, s.
+        time: f64,
+    },
     /// A time before the last one logged on the same topic.
-    TimeBackwards { topic: String, time: f64, last: f64 },
+    TimeBackwards {
+        /// The channel.
+        topic: String,
+        /// The time given, s.
+        time: f64,
+        /// The last time logged on it, s.
+        last: f64,
+    },
     /// A series group index past the scene's groups.
-    UnknownGroup { group: usize, groups: usize },
+    UnknownGroup {
+        /// The index given.
+        group: usize,
+        /// How many groups the scene has.
+        groups: usize,
+    },
     /// The MCAP writer failed for another reason than I/O.
     Mcap(McapError),
     /// A message could not be serialized.
