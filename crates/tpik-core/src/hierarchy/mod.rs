@@ -302,7 +302,7 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
     }
 
     /// Bounds every component of `y`: `lower <= 0 <= upper` (infinite bounds allowed), with
-    /// the budget floor of the authors' saturation (see [`Saturation`]; they use 0.1).
+    /// the budget floor of the authors' saturation (`hierarchy/saturation.rs`; they use 0.1).
     pub fn set_bounds(
         &mut self,
         lower: &SVector<T, N>,
