@@ -2,7 +2,7 @@
 //! each thruster's saturation and first-order lag.
 //!
 //! The allocation matrix `B` (6 × n, columns `[dᵢ; pᵢ × dᵢ]` in the vehicle frame, about its
-//! origin) is inverted once, with faer's SVD: `B⁺` drops the directions whose singular value
+//! origin) is inverted once, with nalgebra's SVD: `B⁺` drops the directions whose singular value
 //! is below [`Thrusters::TOLERANCE`] of the largest, i.e. those the layout cannot actuate
 //! (the Girona 500 has no roll authority: it is passively stable in roll). A demanded wrench
 //! is allocated as `u = B⁺ τ`; when a thrust would pass its limit, every thrust is scaled by
@@ -200,15 +200,28 @@ impl Thrusters {
     }
 }
 
-/// `B⁺` by faer's SVD, singular values below `TOLERANCE · σ_max` dropped; and the rank.
+/// `B⁺` by nalgebra's SVD (bounded: at most 1 000 sweeps, else an error), singular values
+/// below `TOLERANCE · σ_max` dropped; and the rank.
 fn pseudo_inverse(b: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), SimError> {
     let (m, n) = b.shape();
-    let mat = faer::Mat::<f64>::from_fn(m, n, |i, j| b[(i, j)]);
-    let svd = mat.svd().map_err(|e| SimError::Invalid {
-        what: "thruster allocation".into(),
-        message: format!("the SVD of the allocation matrix failed: {e:?}"),
+    ensure(
+        b.iter().all(|v| v.is_finite()),
+        "thruster allocation",
+        "the allocation matrix has a NaN or infinite entry",
+    )?;
+    let svd = nalgebra::SVD::try_new(b.clone(), true, true, f64::EPSILON, 1000).ok_or_else(|| {
+        SimError::Invalid {
+            what: "thruster allocation".into(),
+            message: "the SVD of the allocation matrix did not converge".into(),
+        }
     })?;
-    let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
+    let (Some(u), Some(v_t)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
+        return Err(SimError::Invalid {
+            what: "thruster allocation".into(),
+            message: "the SVD of the allocation matrix gave no singular vectors".into(),
+        });
+    };
+    let s = &svd.singular_values;
     let k = m.min(n);
     let smax = (0..k).map(|i| s[i]).fold(0.0, f64::max);
     ensure(
@@ -220,7 +233,7 @@ fn pseudo_inverse(b: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), SimError> {
         .filter(|&i| s[i] > Thrusters::TOLERANCE * smax)
         .collect();
     let pinv = DMatrix::from_fn(n, m, |r, c| {
-        kept.iter().map(|&i| v[(r, i)] * u[(c, i)] / s[i]).sum()
+        kept.iter().map(|&i| v_t[(i, r)] * u[(c, i)] / s[i]).sum()
     });
     Ok((pinv, kept.len()))
 }
