@@ -209,12 +209,13 @@ fn pseudo_inverse(b: &DMatrix<f64>) -> Result<(DMatrix<f64>, usize), SimError> {
         "thruster allocation",
         "the allocation matrix has a NaN or infinite entry",
     )?;
-    let svd = nalgebra::SVD::try_new(b.clone(), true, true, f64::EPSILON, 1000).ok_or_else(|| {
-        SimError::Invalid {
-            what: "thruster allocation".into(),
-            message: "the SVD of the allocation matrix did not converge".into(),
-        }
-    })?;
+    let svd =
+        nalgebra::SVD::try_new(b.clone(), true, true, f64::EPSILON, 1000).ok_or_else(|| {
+            SimError::Invalid {
+                what: "thruster allocation".into(),
+                message: "the SVD of the allocation matrix did not converge".into(),
+            }
+        })?;
     let (Some(u), Some(v_t)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
         return Err(SimError::Invalid {
             what: "thruster allocation".into(),
