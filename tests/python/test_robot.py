@@ -112,7 +112,8 @@ def test_task_rows():
     rows = [t.rows(robot, q, vehicle, obj)[0].shape[0] for t in tasks]
     assert rows == [1, 1, 1, 1, 3, 3, 1, 7]
     assert [t.is_equality for t in tasks] == [False] * 4 + [True] * 4
-    assert tasks[0].kind == "manipulability" and "Manipulability" in repr(tasks[0])
+    assert tasks[0].kind == "manipulability"
+    assert repr(tasks[0]).startswith('Task.manipulability(frame="end_effector", min=0.015')
 
 
 def test_controller_from_toml_and_from_python():
