@@ -125,14 +125,16 @@ struct Workspace {
 }
 
 /// A body with an added-mass remainder: its handle, its centre of buoyancy (world), `Q` and
-/// `P` of [`Multibody::apply_added_mass_remainder`], its index in [`Multibody::bodies`].
+/// `P` of [`Multibody::apply_added_mass_remainder`], its rapier link, and the force solved
+/// for it.
 #[derive(Clone, Debug)]
 struct Remainder {
     handle: RigidBodyHandle,
     at: Vector3<f64>,
     q: Matrix3<f64>,
     p: Matrix3x6<f64>,
-    body: usize,
+    link: usize,
+    force: Vector3<f64>,
 }
 
 impl Workspace {
@@ -705,16 +707,9 @@ impl Multibody {
         &self,
         world: &'w PhysicsWorld,
     ) -> Result<&'w rapier3d_f64::dynamics::Multibody, SimError> {
-        Self::rapier_of(self.multibody, world)
-    }
-
-    fn rapier_of(
-        index: MultibodyIndex,
-        world: &PhysicsWorld,
-    ) -> Result<&rapier3d_f64::dynamics::Multibody, SimError> {
         world
             .multibody_joints
-            .get_multibody(index)
+            .get_multibody(self.multibody)
             .ok_or_else(|| SimError::Invalid {
                 what: "multibody".into(),
                 message: "removed from the world".into(),
@@ -1059,9 +1054,26 @@ impl Multibody {
         {
             return Ok(());
         }
-        let mb = Self::rapier_of(self.multibody, world)?;
+        let mut ws = std::mem::take(&mut self.added_mass);
+        let solved = self.added_mass_forces(world, &mut ws);
+        if solved.is_ok() {
+            for r in &ws.points {
+                if let Some(rb) = world.bodies.get_mut(r.handle) {
+                    let (f, at) = (convert::to_vector(&r.force), convert::to_vector(&r.at));
+                    rb.add_force_at_point(f, at, false);
+                }
+            }
+        }
+        ws.points.clear();
+        self.added_mass = ws;
+        solved
+    }
+
+    /// [`Multibody::apply_added_mass_remainder`]'s solve: the force on every body with a
+    /// remainder, into `ws.points`.
+    fn added_mass_forces(&self, world: &PhysicsWorld, ws: &mut Workspace) -> Result<(), SimError> {
+        let mb = self.rapier(world)?;
         let n = mb.ndofs();
-        let ws = &mut self.added_mass;
         ws.resize(n);
         let Workspace {
             mass,
@@ -1080,11 +1092,7 @@ impl Multibody {
                 .find(|&c| jacobian.column(c).iter().any(|v| *v != 0.0))
                 .map_or(0, |c| c + 1);
             let jacobian = jacobian.columns(0, k);
-            let pose = if b == 0 {
-                convert::pose(rb.position()) * Translation3::from(-self.root_offset)
-            } else {
-                convert::pose(rb.position())
-            };
+            let pose = self.pose(world, b);
             let r = pose.rotation.to_rotation_matrix();
             // the body's spatial mass at its centre of mass: m and I, plus the remainder
             // Q = R Δ Rᵀ acting at the centre of buoyancy B, whose velocity is P u with
@@ -1111,7 +1119,8 @@ impl Multibody {
                     at: cob.coords,
                     q,
                     p,
-                    body: b,
+                    link: body.link,
+                    force: Vector3::zeros(),
                 });
             }
             // (A + Σ J_Bᵀ Q J_B) += Jᵀ M J over the lower triangle; the generalized force Jᵀ w
@@ -1134,7 +1143,6 @@ impl Multibody {
         // nalgebra's Cholesky in place on the workspace's matrix (it reads the lower triangle)
         let matrix = std::mem::replace(mass, DMatrix::zeros(0, 0));
         let Some(chol) = nalgebra::Cholesky::new(matrix) else {
-            points.clear();
             return Err(SimError::Invalid {
                 what: "multibody".into(),
                 message: "its mass matrix with the added mass is not positive definite".into(),
@@ -1142,20 +1150,9 @@ impl Multibody {
         };
         chol.solve_mut(force);
         *mass = chol.unpack();
-        for Remainder {
-            handle,
-            at,
-            q,
-            p,
-            body,
-        } in points.drain(..)
-        {
-            let jacobian =
-                Self::rapier_of(self.multibody, world)?.body_jacobian(self.bodies[body].link);
-            let a = q * (p * (jacobian * &*force));
-            if let Some(rb) = world.bodies.get_mut(handle) {
-                rb.add_force_at_point(convert::to_vector(&-a), convert::to_vector(&at), false);
-            }
+        // −Q a_B, a_B = P J u̇ the centre of buoyancy's acceleration
+        for r in points.iter_mut() {
+            r.force = -(r.q * (r.p * (mb.body_jacobian(r.link) * &*force)));
         }
         Ok(())
     }
