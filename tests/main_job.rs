@@ -140,50 +140,48 @@ fn unknown_scenario_exits_2_naming_it() {
     assert!(!out.exists(), "{} was made", out.display());
 }
 
+/// Runs the binary with `args`, no log and no plots; asserts it refused them (exit 2) and
+/// returns what it said.
+fn refused(args: &[&str]) -> String {
+    let run = tpik(&[args, &["--no-log", "--no-plots"]].concat());
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{args:?}: {stderr}");
+    stderr
+}
+
 #[test]
 fn unknown_field_exits_2_naming_it() {
-    let run = tpik(&["--set", "foo=1", "--no-log", "--no-plots"]);
-    let stderr = text(&run.stderr);
-    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--set", "foo=1"]);
     assert!(stderr.contains("unknown field `foo`"), "{stderr}");
 }
 
 #[test]
 fn messages_speak_the_scenario_files_language() {
     // a table given a number: the field's TOML kind, not the Rust type behind it
-    let run = tpik(&["--set", "current=1", "--no-log", "--no-plots"]);
-    let stderr = text(&run.stderr);
-    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--set", "current=1"]);
     assert!(stderr.contains("expected a table of fields"), "{stderr}");
     assert!(!stderr.contains("Spec"), "{stderr}");
     // the built-in scenarios as a plain list
-    let run = tpik(&["--scenario", "nope", "--no-log", "--no-plots"]);
-    let stderr = text(&run.stderr);
+    let stderr = refused(&["--scenario", "nope"]);
     assert!(
         stderr.contains("(trident, station_keeping, dual_arm_transport)"),
         "{stderr}"
     );
     // a negative seed is a seed out of range, not an unknown option
     for seed in ["-1", "x"] {
-        let run = tpik(&["--seed", seed, "--no-log", "--no-plots"]);
-        let stderr = text(&run.stderr);
-        assert_eq!(run.status.code(), Some(2), "{stderr}");
+        let stderr = refused(&["--seed", seed]);
         assert!(
             stderr.contains("a seed is a whole number from 0"),
             "{stderr}"
         );
     }
-    let run = tpik(&["--duration", "-1", "--no-log", "--no-plots"]);
-    let stderr = text(&run.stderr);
-    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--duration", "-1"]);
     assert!(stderr.contains("duration"), "{stderr}");
 }
 
 #[test]
 fn malformed_override_exits_2() {
-    let run = tpik(&["--set", "foo", "--no-log", "--no-plots"]);
-    let stderr = text(&run.stderr);
-    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--set", "foo"]);
     assert!(stderr.contains("`foo` is not KEY=VALUE"), "{stderr}");
 }
 

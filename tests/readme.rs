@@ -30,19 +30,23 @@ fn assert_is_example(block: &str, example: &str, name: &str) {
 }
 
 #[test]
-fn the_readmes_rust_example_is_the_quickstart_example() {
-    let blocks = rust_blocks(include_str!("../README.md"));
-    assert_eq!(blocks.len(), 1);
-    let example = include_str!("../examples/quickstart.rs");
-    assert_is_example(blocks[0], example, "README.md");
-}
-
-#[test]
-fn the_books_rust_example_is_the_solver_example() {
-    let blocks = rust_blocks(include_str!("../docs/src/rust.md"));
-    assert_eq!(blocks.len(), 1);
-    let example = include_str!("../examples/solver.rs");
-    assert_is_example(blocks[0], example, "docs/src/rust.md");
+fn each_rust_block_is_its_example() {
+    for (page, text, example) in [
+        (
+            "README.md",
+            include_str!("../README.md"),
+            include_str!("../examples/quickstart.rs"),
+        ),
+        (
+            "docs/src/rust.md",
+            include_str!("../docs/src/rust.md"),
+            include_str!("../examples/solver.rs"),
+        ),
+    ] {
+        let blocks = rust_blocks(text);
+        assert_eq!(blocks.len(), 1, "{page}: one Rust block");
+        assert_is_example(blocks[0], example, page);
+    }
 }
 
 #[test]
