@@ -13,6 +13,7 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use tpik::plots;
+use tpik::sim::log::{LogFormat, LogOptions};
 use tpik::sim::remote::Remote;
 use tpik::sim::scenario::GoalKind;
 use tpik::sim::{Run, Scenario, Simulation};
@@ -36,9 +37,25 @@ struct Args {
     /// Folder of the log and the plots.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// Write no MCAP log.
+    /// Write no log.
     #[arg(long)]
     no_log: bool,
+    /// The log's format: `foxglove` (`<out>/<scenario>.mcap`, for Foxglove) or `ros2` (a
+    /// rosbag2 folder `<out>/<scenario>/`, for `ros2 bag play`, RViz and PlotJuggler).
+    #[arg(long, value_name = "FORMAT", default_value = "foxglove", value_parser = log_format)]
+    log_format: tpik::sim::log::LogFormat,
+    /// Show the run in Foxglove while it goes: serve the log's channels on a WebSocket at
+    /// ADDR (default 127.0.0.1:8765) and run at real time (or --speed).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765"
+    )]
+    live: Option<std::net::SocketAddr>,
+    /// Simulated seconds per wall-clock second (default: as fast as it goes; 1 with --live).
+    #[arg(long, value_name = "X", value_parser = speed_value)]
+    speed: Option<f64>,
     /// Draw no plots.
     #[arg(long)]
     no_plots: bool,
@@ -111,6 +128,20 @@ fn seed_value(text: &str) -> Result<u64, String> {
                 "a seed is a whole number from 0 to {}, got {text}",
                 i64::MAX
             )
+        })
+}
+
+fn log_format(text: &str) -> Result<LogFormat, String> {
+    text.parse()
+}
+
+fn speed_value(text: &str) -> Result<f64, String> {
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| {
+            format!("a speed is a positive number of simulated seconds per second, got {text}")
         })
 }
 
@@ -331,7 +362,24 @@ fn simulate(args: &Args) -> ExitCode {
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description
     );
-    let log = (!args.no_log).then(|| args.out.join(format!("{}.mcap", file_stem(&scenario.name))));
+    let stem = file_stem(&scenario.name);
+    let log = (!args.no_log).then(|| match args.log_format {
+        LogFormat::Foxglove => args.out.join(format!("{stem}.mcap")),
+        LogFormat::Ros2 => args.out.join(&stem),
+    });
+    sim.log_with(LogOptions {
+        format: args.log_format,
+        live: args.live,
+    });
+    if args.speed.is_some() {
+        sim.pace(args.speed);
+    }
+    if let Some(address) = args.live {
+        println!(
+            "tpik: live at ws://{address}: in Foxglove, Open connection > Foxglove WebSocket \
+             (layout: docs/foxglove/tpik.json)"
+        );
+    }
     if (log.is_some() || !args.no_plots)
         && let Err(e) = std::fs::create_dir_all(&args.out)
     {

@@ -8,6 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyAny, PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
+use tpik_sim::log::{LogFormat, LogOptions};
 use tpik_sim::scenario::BUILTIN_SCENARIOS;
 use tpik_sim::{Scenario, SimError, Simulation, Summary};
 
@@ -340,7 +341,19 @@ pub(crate) fn scenario_name(obj: &Bound<'_, PyAny>) -> PyResult<String> {
     })
 }
 
-/// Whether `path` starts and ends with MCAP's magic (a log that was closed properly).
+/// Whether the log's MCAP file (a bag's, in its folder) starts and ends with MCAP's magic: a
+/// log that was closed properly.
+fn closed_log(path: &Path, format: LogFormat) -> bool {
+    match format {
+        LogFormat::Foxglove => closed_mcap(path),
+        LogFormat::Ros2 => {
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+            name.is_some_and(|n| closed_mcap(&path.join(format!("{n}_0.mcap"))))
+        }
+    }
+}
+
+/// Whether `path` starts and ends with MCAP's magic.
 fn closed_mcap(path: &Path) -> bool {
     use std::io::{Read, Seek, SeekFrom};
     const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
@@ -370,7 +383,9 @@ enum Failure {
 /// ``name`` is a built-in scenario (see :func:`scenarios`) or the path of a scenario TOML
 /// file (whose paths are relative to it). ``seed`` seeds every random process (current,
 /// sensors); ``duration`` (s) replaces the scenario's, ``None`` keeps it; ``log`` is the path
-/// of an MCAP file to write (Foxglove's schemas) or ``None``. Any other keyword overrides the
+/// of the log to write or ``None``: with ``log_format="foxglove"`` an MCAP file (Foxglove's
+/// schemas), with ``"ros2"`` a rosbag2 folder (``ros2 bag play``, RViz, PlotJuggler; the
+/// ``rosbags`` package reads it without ROS). Any other keyword overrides the
 /// scenario field at its dotted path, ``__`` standing for ``.`` (``current__mean=[0.2, 0, 0]``
 /// sets ``current.mean``); values are bool, int, float, str, or lists of those (anything
 /// else: ``TypeError``).
@@ -382,8 +397,8 @@ enum Failure {
 /// attribute holds the partial :class:`Run`.
 #[pyfunction]
 #[pyo3(
-    signature = (name, seed = Seed(toml::Value::Integer(0)), duration = None, log = None, **overrides),
-    text_signature = "(name, seed=0, duration=None, log=None, **overrides)"
+    signature = (name, seed = Seed(toml::Value::Integer(0)), duration = None, log = None, log_format = "foxglove", **overrides),
+    text_signature = "(name, seed=0, duration=None, log=None, log_format='foxglove', **overrides)"
 )]
 fn run_scenario(
     py: Python<'_>,
@@ -391,9 +406,13 @@ fn run_scenario(
     seed: Seed,
     duration: Option<f64>,
     log: Option<PathBuf>,
+    log_format: &str,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Run> {
     let name = scenario_name(name)?;
+    let format: LogFormat = log_format
+        .parse()
+        .map_err(|e: String| value(format!("`log_format`: {e}")))?;
     let mut fields: Vec<(String, toml::Value)> = vec![("seed".into(), seed.0)];
     if let Some(d) = duration {
         fields.push(("duration".into(), toml::Value::Float(d)));
@@ -403,7 +422,8 @@ fn run_scenario(
     let result = crate::campaign::interruptible(py, |stop| {
         let scenario = Scenario::load(&name, &fields).map_err(Failure::Setup)?;
         let duration = scenario.duration;
-        let sim = Simulation::new(scenario).map_err(Failure::Setup)?;
+        let mut sim = Simulation::new(scenario).map_err(Failure::Setup)?;
+        sim.log_with(LogOptions { format, live: None });
         sim.run_until(log.as_deref(), &mut |_t| {}, stop)
             .map_err(|(error, partial)| Failure::Run {
                 error,
@@ -431,10 +451,14 @@ fn run_scenario(
                 // a log error before the first sample: the log was not created (a file
                 // already there is someone else's)
                 let created = !(matches!(error, SimError::Log(_)) && n == 0);
-                if created && closed_mcap(path) {
+                if created && closed_log(path, format) {
                     message += &format!(
-                        "; the partial log at {} is a valid MCAP file",
-                        path.display()
+                        "; the partial log at {} is a valid {}",
+                        path.display(),
+                        match format {
+                            LogFormat::Foxglove => "MCAP file",
+                            LogFormat::Ros2 => "ROS 2 bag",
+                        }
                     );
                 } else {
                     message += &format!("; no valid log was written at {}", path.display());

@@ -45,11 +45,13 @@ fn scene() -> Scene {
                 topic: "/tpik/activations".into(),
                 schema: "tpik.Activations".into(),
                 fields: vec!["joint_limits".into(), "manipulability".into()],
+                ..Default::default()
             },
             SeriesGroup {
                 topic: "/tpik/manipulability".into(),
                 schema: "tpik.Manipulability".into(),
                 fields: vec!["mu".into()],
+                ..Default::default()
             },
         ],
     }

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::error::SimError;
-use crate::log::{Body, Geometry, Log, Scene, SeriesGroup, Visual};
+use crate::log::{Body, Geometry, Log, LogOptions, Scene, SeriesGroup, SeriesKind, Visual};
 use crate::plant::SEAFLOOR;
 use crate::run::Sample;
 use crate::simulation::Simulation;
@@ -15,24 +15,51 @@ use crate::water::hydrodynamics::Shape;
 /// wrench on the payload and the relative twist `y` commands.
 pub const CLOSURE: (&str, &str) = ("/tpik/closure", "tpik.Closure");
 
-/// The series topics, in the order [`Logger::sample`] writes them ([`CLOSURE`] after them).
-pub const SERIES: &[(&str, &str)] = &[
-    ("/tpik/activations", "tpik.Activations"),
-    ("/tpik/q", "tpik.JointPositions"),
-    ("/tpik/qdot", "tpik.JointVelocities"),
-    ("/tpik/qdot_reference", "tpik.JointVelocities"),
-    ("/tpik/vehicle_velocity", "tpik.BodyVelocity"),
-    ("/tpik/vehicle_reference", "tpik.BodyVelocity"),
-    ("/tpik/manipulability", "tpik.Manipulability"),
-    ("/tpik/goal_error", "tpik.GoalError"),
-    ("/tpik/thrusts", "tpik.Thrusts"),
-    ("/tpik/torques", "tpik.JointTorques"),
-    ("/tpik/current", "tpik.Current"),
+/// The series topics, in the order [`Logger::sample`] writes them ([`CLOSURE`] after them),
+/// and what they are for the formats with standard messages (ROS 2).
+pub const SERIES: &[(&str, &str, SeriesKind)] = &[
+    ("/tpik/activations", "tpik.Activations", SeriesKind::Fields),
+    ("/tpik/q", "tpik.JointPositions", SeriesKind::JointPositions),
+    (
+        "/tpik/qdot",
+        "tpik.JointVelocities",
+        SeriesKind::JointVelocities,
+    ),
+    (
+        "/tpik/qdot_reference",
+        "tpik.JointVelocities",
+        SeriesKind::JointVelocities,
+    ),
+    (
+        "/tpik/vehicle_velocity",
+        "tpik.BodyVelocity",
+        SeriesKind::Twist,
+    ),
+    (
+        "/tpik/vehicle_reference",
+        "tpik.BodyVelocity",
+        SeriesKind::Twist,
+    ),
+    (
+        "/tpik/manipulability",
+        "tpik.Manipulability",
+        SeriesKind::Fields,
+    ),
+    ("/tpik/goal_error", "tpik.GoalError", SeriesKind::Fields),
+    ("/tpik/thrusts", "tpik.Thrusts", SeriesKind::Fields),
+    (
+        "/tpik/torques",
+        "tpik.JointTorques",
+        SeriesKind::JointEfforts,
+    ),
+    ("/tpik/current", "tpik.Current", SeriesKind::Fields),
 ];
 
-/// A field name Foxglove's message paths take as is: letters, digits, `_`.
+/// A field name protobuf and ROS 2 take: a lowercase letter, then lowercase letters, digits
+/// and `_` (another character becomes `_`; a name not starting with a letter gets an `f`).
 fn field(name: &str) -> String {
-    name.chars()
+    let out: String = name
+        .chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() {
                 c.to_ascii_lowercase()
@@ -40,7 +67,12 @@ fn field(name: &str) -> String {
                 '_'
             }
         })
-        .collect()
+        .collect();
+    if out.starts_with(|c: char| c.is_ascii_lowercase()) {
+        out
+    } else {
+        format!("f{out}")
+    }
 }
 
 /// One field per task: its type, numbered when a type repeats.
@@ -74,7 +106,11 @@ pub(crate) struct Logger {
 }
 
 impl Logger {
-    pub(crate) fn create(path: &Path, sim: &Simulation) -> Result<Self, SimError> {
+    pub(crate) fn create(
+        path: Option<&Path>,
+        sim: &Simulation,
+        options: &LogOptions,
+    ) -> Result<Self, SimError> {
         let plant = sim.plant();
         let mut bodies: Vec<Body> = plant
             .robot
@@ -156,10 +192,11 @@ impl Logger {
         let mut series: Vec<SeriesGroup> = SERIES
             .iter()
             .zip(fields)
-            .map(|((topic, schema), fields)| SeriesGroup {
+            .map(|((topic, schema, kind), fields)| SeriesGroup {
                 topic: topic.to_string(),
                 schema: schema.to_string(),
                 fields,
+                kind: *kind,
             })
             .collect();
         if payload.is_some() {
@@ -179,9 +216,10 @@ impl Logger {
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),
+                kind: SeriesKind::Fields,
             });
         }
-        let log = Log::create(path, &Scene { bodies, series })?;
+        let log = Log::open(path, &Scene { bodies, series }, options)?;
         Ok(Self {
             log,
             payload: payload.is_some(),

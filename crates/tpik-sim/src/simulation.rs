@@ -81,6 +81,10 @@ pub struct Simulation {
     /// Hardware in the loop: the controller in another process.
     #[cfg(feature = "hil")]
     remote: Option<crate::remote::Remote>,
+    /// How [`Simulation::run`] logs ([`Simulation::log_with`]).
+    log_options: crate::log::LogOptions,
+    /// Simulated seconds per wall-clock second, when the run is paced.
+    pace: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -286,6 +290,8 @@ impl Simulation {
             kcl_record: None,
             #[cfg(feature = "hil")]
             remote: None,
+            log_options: crate::log::LogOptions::default(),
+            pace: None,
         })
     }
 
@@ -457,6 +463,21 @@ impl Simulation {
         self.remote = Some(remote);
     }
 
+    /// How [`run`](Self::run) writes its log: the format, and the live server that shows the
+    /// run in Foxglove while it goes (then the run logs even without a file, and is paced at
+    /// real time unless [`pace`](Self::pace) says otherwise).
+    pub fn log_with(&mut self, options: crate::log::LogOptions) {
+        if options.live.is_some() && self.pace.is_none() {
+            self.pace = Some(1.0);
+        }
+        self.log_options = options;
+    }
+
+    /// Runs at `speed` simulated seconds per wall-clock second (`None`: as fast as it can).
+    pub fn pace(&mut self, speed: Option<f64>) {
+        self.pace = speed.filter(|s| s.is_finite() && *s > 0.0);
+    }
+
     /// The link to the remote loop, if the run is hardware in the loop.
     #[cfg(feature = "hil")]
     pub fn remote(&self) -> Option<&crate::remote::Remote> {
@@ -579,12 +600,13 @@ impl Simulation {
             self.robot.limits(),
             self.manipulability_bound(),
         );
-        let mut logger = match log {
-            Some(path) => match crate::record::Logger::create(path, &self) {
+        let mut logger = if log.is_some() || self.log_options.live.is_some() {
+            match crate::record::Logger::create(log, &self, &self.log_options) {
                 Ok(l) => Some(l),
                 Err(e) => return Err((e, Box::new(run))),
-            },
-            None => None,
+            }
+        } else {
+            None
         };
         let started = std::time::Instant::now();
         let steps = (self.scenario.duration * self.scenario.rates.physics).round() as u64;
@@ -639,6 +661,12 @@ impl Simulation {
                 }
                 if k % every == 0 {
                     progress(self.time());
+                }
+                if let Some(speed) = self.pace {
+                    let due = std::time::Duration::from_secs_f64(self.time() / speed);
+                    if let Some(wait) = due.checked_sub(started.elapsed()) {
+                        std::thread::sleep(wait);
+                    }
                 }
             }
             Ok(())

@@ -5,6 +5,8 @@
 //! the arms fight each other at their effort limits, so the figures the first test checks
 //! are not there by construction.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use tpik_sim::{Run, Scenario, SimError, Simulation};
@@ -346,7 +348,8 @@ fn the_start_holds_the_grasp_exactly_and_the_log_has_the_payload() {
     let mut closure = 0;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        let json: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let schema = m.channel.schema.as_ref().unwrap();
+        let json = common::decode(&schema.name, &schema.data, &m.data);
         match m.channel.topic.as_str() {
             "/scene" => {
                 payload_in_scene |= json["entities"]

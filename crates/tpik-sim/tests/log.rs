@@ -1,17 +1,19 @@
-//! The MCAP log: written, read back with the mcap crate's reader, and its refusals.
+//! The MCAP log: written, read back with the mcap crate's reader and decoded by reflection from
+//! the protobuf schemas it carries, and its refusals.
+
+mod common;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+use foxglove::Encode;
+use foxglove::schemas::{FrameTransforms, SceneUpdate};
 use mcap::{MessageStream, Summary};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde_json::Value;
 use tpik_sim::log::{
     Body, Geometry, Log, LogError, SCENE_TOPIC, Scene, SeriesGroup, TF_TOPIC, Visual, WORLD_FRAME,
 };
-
-const FRAME_TRANSFORMS: &str = include_str!("../schemas/foxglove/FrameTransforms.json");
-const SCENE_UPDATE: &str = include_str!("../schemas/foxglove/SceneUpdate.json");
 
 fn path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name)
@@ -79,11 +81,13 @@ fn scene() -> Scene {
                     "manipulability".into(),
                     "grasp".into(),
                 ],
+                ..Default::default()
             },
             SeriesGroup {
                 topic: "/tpik/manipulability".into(),
                 schema: "tpik.Manipulability".into(),
                 fields: vec!["mu".into()],
+                ..Default::default()
             },
         ],
     }
@@ -130,9 +134,13 @@ fn read(path: &std::path::Path) -> (Summary, Vec<Read>) {
         .map(|m| {
             let m = m.expect("message readable");
             let schema = m.channel.schema.as_ref().expect("channel has a schema");
-            assert_eq!(schema.encoding, "jsonschema", "{}", m.channel.topic);
-            assert_eq!(m.channel.message_encoding, "json", "{}", m.channel.topic);
-            let json = serde_json::from_slice(&m.data).expect("message is JSON");
+            assert_eq!(schema.encoding, "protobuf", "{}", m.channel.topic);
+            assert_eq!(
+                m.channel.message_encoding, "protobuf",
+                "{}",
+                m.channel.topic
+            );
+            let json = common::decode(&schema.name, &schema.data, &m.data);
             Read {
                 topic: m.channel.topic.clone(),
                 log_time: m.log_time,
@@ -228,14 +236,17 @@ fn a_log_reads_back_as_written() {
         Some(990_000_000)
     );
 
-    // Every channel's schema: its name, encoding and data.
+    // Every channel's schema: its name, encoding and data, the well-known ones as the SDK has
+    // them and the series' naming their fields in order.
     let mut schemas = BTreeMap::new();
     for channel in summary.channels.values() {
         let schema = channel.schema.as_ref().expect("schema");
-        assert_eq!(schema.encoding, "jsonschema");
-        assert_eq!(channel.message_encoding, "json");
-        let data: Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
-        schemas.insert(channel.topic.clone(), (schema.name.clone(), data));
+        assert_eq!(schema.encoding, "protobuf");
+        assert_eq!(channel.message_encoding, "protobuf");
+        schemas.insert(
+            channel.topic.clone(),
+            (schema.name.clone(), schema.data.to_vec()),
+        );
     }
     let names: Vec<(String, String)> = schemas
         .iter()
@@ -244,33 +255,41 @@ fn a_log_reads_back_as_written() {
     let mut sorted = topics.clone();
     sorted.sort();
     assert_eq!(names, sorted);
-    let parse = |s: &str| serde_json::from_str::<Value>(s).expect("schema file");
-    assert_eq!(schemas[TF_TOPIC].1, parse(FRAME_TRANSFORMS));
-    assert_eq!(schemas[SCENE_TOPIC].1, parse(SCENE_UPDATE));
-    let activations_schema = &schemas["/tpik/activations"].1;
-    assert_eq!(
-        activations_schema["$schema"],
-        "https://json-schema.org/draft/2020-12/schema"
+    let known = |s: Option<foxglove::Schema>| s.expect("a schema").data.to_vec();
+    assert_eq!(schemas[TF_TOPIC].1, known(FrameTransforms::get_schema()));
+    assert_eq!(schemas[SCENE_TOPIC].1, known(SceneUpdate::get_schema()));
+    let pool = prost_reflect::DescriptorPool::decode(&*schemas["/tpik/activations"].1)
+        .expect("a FileDescriptorSet");
+    let message = pool
+        .get_message_by_name("tpik.Activations")
+        .expect("tpik.Activations");
+    let fields: Vec<(String, u32, String)> = message
+        .fields()
+        .map(|f| (f.name().to_owned(), f.number(), format!("{:?}", f.kind())))
+        .collect();
+    assert_eq!(fields[0].0, "timestamp");
+    assert!(
+        fields[0].2.contains("google.protobuf.Timestamp"),
+        "{fields:?}"
     );
-    assert_eq!(activations_schema["title"], "tpik.Activations");
+    let doubles: Vec<(&str, u32)> = fields[1..]
+        .iter()
+        .map(|(n, k, kind)| {
+            assert_eq!(kind, "double");
+            (n.as_str(), *k)
+        })
+        .collect();
     assert_eq!(
-        activations_schema["required"],
-        serde_json::json!(["timestamp", "joint_limits", "manipulability", "grasp"])
-    );
-    assert_eq!(
-        activations_schema["properties"]["timestamp"]["properties"],
-        parse(FRAME_TRANSFORMS)["properties"]["transforms"]["items"]["properties"]["timestamp"]["properties"]
-    );
-    assert_eq!(
-        activations_schema["properties"]["grasp"]["type"],
-        serde_json::json!("number")
+        doubles,
+        [("joint_limits", 2), ("manipulability", 3), ("grasp", 4)]
     );
 
     // The poses, at the times given.
     let tf = on(&messages, TF_TOPIC);
     for (k, m) in tf.iter().enumerate() {
         let nanos = k as u64 * 10_000_000;
-        assert_eq!((m.log_time, m.sequence), (nanos, k as u32));
+        // the SDK numbers each channel's messages from 1
+        assert_eq!((m.log_time, m.sequence), (nanos, k as u32 + 1));
         let transforms = m.json["transforms"].as_array().expect("transforms");
         assert_eq!(transforms.len(), 3);
         for ((tr, body), pose) in transforms.iter().zip(&scene.bodies).zip(&poses(k)) {
@@ -514,10 +533,30 @@ fn an_unwritable_path_is_an_io_error_naming_it() {
 }
 
 #[test]
+fn a_full_disk_is_an_io_error_when_finishing_not_a_silent_loss() {
+    // /dev/full opens, and every write to it fails with ENOSPC: the SDK's writer keeps the
+    // failure and the finish reports it
+    let file = PathBuf::from("/dev/full");
+    if !file.exists() {
+        return;
+    }
+    let mut log = Log::create(&file, &scene()).expect("/dev/full opens");
+    for k in 0..200 {
+        log.frame(k as f64 * 0.01, &poses(k)).expect("frame");
+    }
+    match log.finish() {
+        Err(e @ LogError::Io { .. }) => {
+            assert!(e.to_string().contains("/dev/full"), "{e}");
+        }
+        other => panic!("a log on a full disk finished with {other:?}"),
+    }
+}
+
+#[test]
 fn a_scene_foxglove_cannot_show_is_refused_before_any_file() {
     let file = path("invalid_scene.mcap");
     type Change = fn(&mut Scene);
-    let cases: [(&str, Change); 11] = [
+    let cases: [(&str, Change); 16] = [
         ("two bodies", |s| s.bodies[1].frame = "vehicle".into()),
         ("reserved", |s| s.bodies[0].frame = "world".into()),
         ("color", |s| s.bodies[2].visuals[0].color[3] = f64::NAN),
@@ -532,11 +571,24 @@ fn a_scene_foxglove_cannot_show_is_refused_before_any_file() {
         ("not foxglove", |s| {
             s.series[0].schema = "foxglove.SceneUpdate".into()
         }),
-        ("reserved or repeated", |s| {
+        ("reserved (timestamp, header)", |s| {
             s.series[0].fields[2] = "timestamp".into()
         }),
-        ("reserved or repeated", |s| {
+        ("reserved (timestamp, header)", |s| {
+            s.series[0].fields[2] = "header".into()
+        }),
+        ("or repeated", |s| {
             s.series[0].fields[2] = "joint_limits".into()
+        }),
+        ("is not a name", |s| {
+            s.series[0].fields[2] = "Grasp 2".into()
+        }),
+        ("is not a name", |s| s.series[0].fields[2] = "2nd".into()),
+        ("`package.Message`", |s| {
+            s.series[0].schema = "Activations".into()
+        }),
+        ("a twist has 6 fields", |s| {
+            s.series[0].kind = tpik_sim::log::SeriesKind::Twist
         }),
         ("different fields", |s| {
             s.series[1].schema = "tpik.Activations".into()
@@ -561,7 +613,10 @@ fn a_scene_foxglove_cannot_show_is_refused_before_any_file() {
         topic: "/tpik/activations2".into(),
         ..scene.series[0].clone()
     };
-    let log = Log::create(&file, &scene).expect("shared schema");
+    let mut log = Log::create(&file, &scene).expect("shared schema");
+    log.frame(0.0, &poses(0)).expect("frame");
+    log.series(0, 0.0, &activations(0)).expect("series");
+    log.series(1, 0.0, &activations(0)).expect("series");
     log.finish().expect("finished");
     let (summary, _) = read(&file);
     assert_eq!(summary.channels.len(), 4);

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any, TypedDict
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -129,10 +129,12 @@ def run_scenario(
     seed: int = 0,
     duration: float | None = None,
     log: str | os.PathLike[str] | None = None,
+    log_format: Literal["foxglove", "ros2"] = "foxglove",
     **overrides: OverrideValue,
 ) -> Run:
     """Runs a scenario (built-in name or TOML path); keywords override its fields, `__`
-    standing for `.`. Raises ValueError (bad scenario, field or value, or a failed run, the
+    standing for `.`. `log` is an MCAP file (log_format "foxglove") or a rosbag2 folder
+    ("ros2"). Raises ValueError (bad scenario, field or value, or a failed run, the
     partial Run in the exception's `run` attribute) or TypeError (unsupported value)."""
 
 def scenarios() -> list[str]:

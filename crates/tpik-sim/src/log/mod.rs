@@ -1,23 +1,28 @@
-//! The simulation log: an MCAP file that Foxglove opens as it is.
+//! The simulation log, written by the Foxglove SDK: an MCAP file that Foxglove opens as it
+//! is, a ROS 2 bag ([`LogFormat::Ros2`]), and the same channels served live to Foxglove
+//! ([`LogOptions::live`]).
 //!
 //! The bodies' poses go on [`TF_TOPIC`] as `foxglove.FrameTransforms` (parent [`WORLD_FRAME`]),
 //! their shapes once on [`SCENE_TOPIC`] as a `foxglove.SceneUpdate` whose entities follow their
-//! frames, and each [`SeriesGroup`] on its own topic with its own JSON schema, one number per
-//! field, for the plot panel. Schemas are "jsonschema", messages "json", chunks zstd.
+//! frames, and each [`SeriesGroup`] on its own topic as a protobuf message of its own, one
+//! `double` per field, for the plot panel. Messages are protobuf, chunks zstd.
 
-mod json;
+mod foxglove;
+mod live;
+mod protobuf;
+mod ros2;
+mod writer;
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::HashSet;
 use std::fmt;
 use std::fs::File;
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter};
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use mcap::records::MessageHeader;
-use mcap::{McapError, WriteOptions, Writer};
+use ::foxglove::{Context, FoxgloveError, McapWriterHandle, PartialMetadata, RawChannel};
 use nalgebra::{Isometry3, Vector3};
-
-use json::Time;
 
 /// The topic of the bodies' poses.
 pub const TF_TOPIC: &str = "/tf";
@@ -25,11 +30,6 @@ pub const TF_TOPIC: &str = "/tf";
 pub const SCENE_TOPIC: &str = "/scene";
 /// The frame the poses are given in: the parent of every body's frame.
 pub const WORLD_FRAME: &str = "world";
-
-const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
-const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
-const FRAME_TRANSFORMS_SCHEMA: &str = include_str!("../../schemas/foxglove/FrameTransforms.json");
-const SCENE_UPDATE_SCHEMA: &str = include_str!("../../schemas/foxglove/SceneUpdate.json");
 
 /// A shape of a body's visual, in the body's frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,7 +86,7 @@ pub struct Scene {
 
 /// A channel of named scalar fields, e.g. topic "/tpik/activations", schema "tpik.Activations"
 /// and the task names as fields.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct SeriesGroup {
     /// The channel's topic.
     pub topic: String,
@@ -94,6 +94,26 @@ pub struct SeriesGroup {
     pub schema: String,
     /// The names of its fields, one number each per message.
     pub fields: Vec<String>,
+    /// What it is, for the formats with a standard message for it.
+    pub kind: SeriesKind,
+}
+
+/// What a series group holds, for the formats that have a standard message for it: a ROS 2
+/// bag carries joint values as sensor_msgs/JointState and a twist as geometry_msgs/TwistStamped
+/// (Foxglove's log gives every group a message of its own, named by its fields).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SeriesKind {
+    /// Named numbers: a message of its own.
+    #[default]
+    Fields,
+    /// Joint positions, the fields naming the joints.
+    JointPositions,
+    /// Joint velocities, the fields naming the joints.
+    JointVelocities,
+    /// Joint torques or forces, the fields naming the joints.
+    JointEfforts,
+    /// A body's twist: six fields, linear (m/s) then angular (rad/s), in the body's frame.
+    Twist,
 }
 
 /// Why the log refused a call or could not write.
@@ -127,7 +147,7 @@ pub enum LogError {
         /// The time of the message, s.
         time: f64,
     },
-    /// A time that is not finite, negative, or past the 2^32 s that MCAP's times hold.
+    /// A time that is not finite, negative, or past the 2^31 s that ROS 2's times hold.
     InvalidTime {
         /// The channel.
         topic: String,
@@ -150,10 +170,15 @@ pub enum LogError {
         /// How many groups the scene has.
         groups: usize,
     },
-    /// The MCAP writer failed for another reason than I/O.
-    Mcap(McapError),
-    /// A message could not be serialized.
-    Json(serde_json::Error),
+    /// The live server could not start, e.g. its address is taken.
+    Live {
+        /// The address asked for.
+        address: SocketAddr,
+        /// What failed.
+        reason: String,
+    },
+    /// The Foxglove SDK failed for another reason than I/O.
+    Foxglove(FoxgloveError),
 }
 
 impl fmt::Display for LogError {
@@ -171,7 +196,7 @@ impl fmt::Display for LogError {
             }
             LogError::InvalidTime { topic, time } => write!(
                 f,
-                "time {time} s on {topic} is not a finite time in [0, 2^32) s"
+                "time {time} s on {topic} is not a finite time in [0, 2^31) s"
             ),
             LogError::TimeBackwards { topic, time, last } => write!(
                 f,
@@ -183,8 +208,10 @@ impl fmt::Display for LogError {
                     "series group {group} does not exist: the scene has {groups}"
                 )
             }
-            LogError::Mcap(e) => write!(f, "MCAP writer: {e}"),
-            LogError::Json(e) => write!(f, "JSON serialization: {e}"),
+            LogError::Live { address, reason } => {
+                write!(f, "live server on ws://{address}: {reason}")
+            }
+            LogError::Foxglove(e) => write!(f, "Foxglove SDK: {e}"),
         }
     }
 }
@@ -193,31 +220,82 @@ impl std::error::Error for LogError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             LogError::Io { source, .. } => Some(source),
-            LogError::Mcap(e) => Some(e),
-            LogError::Json(e) => Some(e),
+            LogError::Foxglove(e) => Some(e),
             _ => None,
         }
     }
 }
 
-/// A channel of the file and what was last logged on it.
-struct Channel {
-    id: u16,
-    topic: String,
-    schema: String,
-    sequence: u32,
-    last: Option<u64>,
+/// How the log is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogFormat {
+    /// One MCAP file of protobuf messages with Foxglove's schemas (`<name>.mcap`).
+    #[default]
+    Foxglove,
+    /// A rosbag2 folder (`metadata.yaml` and one MCAP file of CDR messages), standard ROS 2
+    /// messages where they exist and tpik's own, defined in the bag, for the rest.
+    Ros2,
 }
 
-/// An MCAP log being written. Dropping it finishes the file, as [`Log::finish`] does but
-/// without reporting errors.
+impl LogFormat {
+    /// Its name on the command line and in Python: "foxglove" or "ros2".
+    pub fn name(self) -> &'static str {
+        match self {
+            LogFormat::Foxglove => "foxglove",
+            LogFormat::Ros2 => "ros2",
+        }
+    }
+}
+
+impl std::str::FromStr for LogFormat {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "foxglove" => Ok(LogFormat::Foxglove),
+            "ros2" => Ok(LogFormat::Ros2),
+            other => Err(format!("log format `{other}` is not one of foxglove, ros2")),
+        }
+    }
+}
+
+/// Where a log goes besides its file.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LogOptions {
+    /// The encoding of the file.
+    pub format: LogFormat,
+    /// Serve the channels on the Foxglove SDK's WebSocket server at this address (port 0:
+    /// any free port, see [`Log::live_address`]) while they are written.
+    pub live: Option<SocketAddr>,
+}
+
+/// A channel and what was last logged on it.
+struct Channel {
+    raw: Arc<RawChannel>,
+    topic: String,
+    schema: String,
+    last: Option<u64>,
+    count: u64,
+}
+
+/// A log being written. Dropping it finishes the file, as [`Log::finish`] does but without
+/// reporting errors.
 pub struct Log {
-    path: PathBuf,
-    writer: Option<Writer<BufWriter<File>>>,
+    path: Option<PathBuf>,
+    format: LogFormat,
+    context: Arc<Context>,
+    mcap: Option<McapWriterHandle<BufWriter<File>>>,
+    live: Option<live::Server>,
     bodies: Vec<Body>,
     series: Vec<SeriesGroup>,
     /// /tf, /scene, then one per series group.
     channels: Vec<Channel>,
+    /// The scene's message, sent again every second to viewers that joined late.
+    scene: Vec<u8>,
+    next_scene: u64,
+    buffer: Vec<u8>,
+    first: Option<u64>,
+    end: u64,
 }
 
 const TF: usize = 0;
@@ -228,40 +306,55 @@ impl Log {
     /// Creates the file, registers the schemas and channels, and writes the scene once: a
     /// SceneUpdate at time 0 whose entities never expire, each attached to its body's frame.
     pub fn create(path: &Path, scene: &Scene) -> Result<Log, LogError> {
+        Log::open(Some(path), scene, &LogOptions::default())
+    }
+
+    /// [`create`](Self::create) in the format of `options`, to a file or (with `path` `None`)
+    /// to the live server alone. With [`LogFormat::Ros2`] `path` is the bag's folder.
+    pub fn open(path: Option<&Path>, scene: &Scene, options: &LogOptions) -> Result<Log, LogError> {
         validate(scene)?;
-        let file = File::create(path).map_err(|source| LogError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        let options = WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_threads(0);
-        let writer =
-            Writer::with_options(BufWriter::new(file), options).map_err(|e| mcap_error(path, e))?;
+        let context = Context::new();
+        let live = match options.live {
+            Some(address) => Some(live::Server::start(&context, address)?),
+            None => None,
+        };
+        let mcap = match path {
+            Some(path) => Some(writer::create(path, options.format, &context)?),
+            None => None,
+        };
         let mut log = Log {
-            path: path.to_owned(),
-            writer: Some(writer),
+            path: path.map(Path::to_owned),
+            format: options.format,
+            context,
+            mcap,
+            live,
             bodies: scene.bodies.clone(),
             series: scene.series.clone(),
             channels: Vec::new(),
+            scene: Vec::new(),
+            next_scene: 0,
+            buffer: Vec::new(),
+            first: None,
+            end: 0,
         };
-        log.add_channel(
-            TF_TOPIC,
-            FRAME_TRANSFORMS,
-            FRAME_TRANSFORMS_SCHEMA.as_bytes(),
-        )?;
-        log.add_channel(SCENE_TOPIC, SCENE_UPDATE, SCENE_UPDATE_SCHEMA.as_bytes())?;
-        for group in &scene.series {
-            let schema = json::series_schema(group).map_err(LogError::Json)?;
-            log.add_channel(&group.topic, &group.schema, &schema)?;
+        let schemas = writer::schemas(options.format, scene);
+        for (topic, schema) in [TF_TOPIC, SCENE_TOPIC]
+            .into_iter()
+            .chain(scene.series.iter().map(|g| g.topic.as_str()))
+            .zip(schemas)
+        {
+            log.add_channel(topic, schema)?;
         }
-        let update = json::scene_update(&log.bodies).map_err(LogError::Json)?;
-        log.write(SCENE, 0, &update)?;
+        log.scene = writer::scene(options.format, &log.bodies);
+        log.next_scene = 1_000_000_000;
+        let scene = std::mem::take(&mut log.scene);
+        log.write(SCENE, 0, &scene);
+        log.scene = scene;
         Ok(log)
     }
 
     /// Logs the pose in the world of every body of the scene, in the scene's order, at `time`
-    /// (s): one foxglove.FrameTransforms on [`TF_TOPIC`].
+    /// (s): one foxglove.FrameTransforms (tf2_msgs/TFMessage in a ROS 2 bag) on [`TF_TOPIC`].
     pub fn frame(&mut self, time: f64, poses: &[Isometry3<f64>]) -> Result<(), LogError> {
         if poses.len() != self.bodies.len() {
             return Err(LogError::WrongLength {
@@ -279,10 +372,17 @@ impl Log {
                 });
             }
         }
-        let data =
-            json::frame_transforms(Time::from_nanos(nanos), WORLD_FRAME, &self.bodies, poses)
-                .map_err(LogError::Json)?;
-        self.write(TF, nanos, &data)
+        if self.live.is_some() && nanos >= self.next_scene {
+            let scene = std::mem::take(&mut self.scene);
+            self.write(SCENE, nanos, &scene);
+            self.scene = scene;
+            self.next_scene = nanos + 1_000_000_000;
+        }
+        let mut buffer = std::mem::take(&mut self.buffer);
+        writer::frame(self.format, nanos, &self.bodies, poses, &mut buffer);
+        self.write(TF, nanos, &buffer);
+        self.buffer = buffer;
+        Ok(())
     }
 
     /// Logs one message of series group `group` (an index into the scene's series) at `time`
@@ -310,16 +410,15 @@ impl Log {
                 });
             }
         }
-        let message = json::Series {
-            time: Time::from_nanos(nanos),
-            fields: &series.fields,
-            values,
-        };
-        let data = serde_json::to_vec(&message).map_err(LogError::Json)?;
-        self.write(SERIES + group, nanos, &data)
+        let mut buffer = std::mem::take(&mut self.buffer);
+        writer::series(self.format, nanos, series, values, &mut buffer);
+        self.write(SERIES + group, nanos, &buffer);
+        self.buffer = buffer;
+        Ok(())
     }
 
-    /// Ends the file: the last chunk, the summary and the footer.
+    /// Ends the file (the last chunk, the summary and the footer; the bag's metadata.yaml)
+    /// and stops the live server.
     pub fn finish(mut self) -> Result<(), LogError> {
         self.close()
     }
@@ -332,25 +431,37 @@ impl Log {
             .collect()
     }
 
-    /// The path of the file.
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// The path of the file (the bag's folder), if it writes one.
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
     }
 
-    fn add_channel(&mut self, topic: &str, schema: &str, data: &[u8]) -> Result<(), LogError> {
-        let writer = active(&mut self.writer)?;
-        let schema_id = writer
-            .add_schema(schema, "jsonschema", data)
-            .map_err(|e| mcap_error(&self.path, e))?;
-        let id = writer
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())
-            .map_err(|e| mcap_error(&self.path, e))?;
+    /// The address the live server listens on, if it runs.
+    pub fn live_address(&self) -> Option<SocketAddr> {
+        self.live.as_ref().map(live::Server::address)
+    }
+
+    /// How many viewers are connected to the live server (0 without one).
+    pub fn viewers(&self) -> usize {
+        self.live.as_ref().map_or(0, live::Server::clients)
+    }
+
+    fn add_channel(&mut self, topic: &str, schema: ::foxglove::Schema) -> Result<(), LogError> {
+        let name = schema.name.clone();
+        let raw = self
+            .context
+            .channel_builder(topic)
+            .message_encoding(writer::encoding(self.format))
+            .metadata(writer::channel_metadata(self.format, topic))
+            .schema(schema)
+            .build_raw()
+            .map_err(LogError::Foxglove)?;
         self.channels.push(Channel {
-            id,
+            raw,
             topic: topic.to_owned(),
-            schema: schema.to_owned(),
-            sequence: 0,
+            schema: name,
             last: None,
+            count: 0,
         });
         Ok(())
     }
@@ -358,8 +469,8 @@ impl Log {
     /// The time in nanoseconds, if it is valid and not before the channel's last one.
     fn check_time(&self, channel: usize, time: f64) -> Result<u64, LogError> {
         let channel = &self.channels[channel];
-        // 2^32 s: the first time whose seconds do not fit Foxglove's u32.
-        const END: f64 = 4_294_967_296e9;
+        // 2^31 s: the first time whose seconds ROS 2's i32 does not hold.
+        const END: f64 = 2_147_483_648e9;
         let nanos = (time * 1e9).round();
         if !(0.0..END).contains(&nanos) {
             return Err(LogError::InvalidTime {
@@ -378,33 +489,54 @@ impl Log {
         }
     }
 
-    fn write(&mut self, channel: usize, nanos: u64, data: &[u8]) -> Result<(), LogError> {
-        let c = &self.channels[channel];
-        let header = MessageHeader {
-            channel_id: c.id,
-            sequence: c.sequence,
-            log_time: nanos,
-            publish_time: nanos,
-        };
-        active(&mut self.writer)?
-            .write_to_known_channel(&header, data)
-            .map_err(|e| mcap_error(&self.path, e))?;
+    fn write(&mut self, channel: usize, nanos: u64, data: &[u8]) {
         let c = &mut self.channels[channel];
-        c.sequence = c.sequence.wrapping_add(1);
+        c.raw
+            .log_with_meta(data, PartialMetadata::with_log_time(nanos));
         c.last = Some(nanos);
-        Ok(())
+        c.count += 1;
+        self.first = Some(self.first.map_or(nanos, |f| f.min(nanos)));
+        self.end = self.end.max(nanos);
     }
 
-    /// Finishes the MCAP writer and flushes the file, once.
+    /// Finishes the file and stops the server, once.
     fn close(&mut self) -> Result<(), LogError> {
-        let Some(mut writer) = self.writer.take() else {
+        if let Some(server) = self.live.take() {
+            server.stop();
+        }
+        let Some(mcap) = self.mcap.take() else {
             return Ok(());
         };
-        writer.finish().map_err(|e| mcap_error(&self.path, e))?;
-        writer.into_inner().flush().map_err(|source| LogError::Io {
-            path: self.path.clone(),
-            source,
-        })
+        let path = self.path.clone().unwrap_or_default();
+        let bag = (self.format == LogFormat::Ros2).then(|| {
+            let topics: Vec<(String, String, u64)> = self
+                .channels
+                .iter()
+                .map(|c| (c.topic.clone(), c.schema.clone(), c.count))
+                .collect();
+            writer::ros2_metadata(&path, self.first.unwrap_or(0), self.end, &topics)
+        });
+        if let Some((_, yaml)) = &bag {
+            // rosbag2 keeps a copy of metadata.yaml in the file, as a metadata record
+            let record = [("serialized_metadata".to_owned(), yaml.clone())].into();
+            mcap.write_metadata("rosbag2", record)
+                .map_err(|e| sdk_error(&path, e))?;
+        }
+        let file = mcap.close().map_err(|e| sdk_error(&path, e))?;
+        file.into_inner()
+            .map_err(|e| LogError::Io {
+                path: path.clone(),
+                source: e.into_error(),
+            })?
+            .sync_data()
+            .map_err(|source| LogError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        if let Some((file, yaml)) = bag {
+            std::fs::write(&file, yaml).map_err(|source| LogError::Io { path: file, source })?;
+        }
+        Ok(())
     }
 }
 
@@ -414,22 +546,22 @@ impl Drop for Log {
     }
 }
 
-/// The writer of a log that is not closed yet.
-fn active(
-    writer: &mut Option<Writer<BufWriter<File>>>,
-) -> Result<&mut Writer<BufWriter<File>>, LogError> {
-    writer
-        .as_mut()
-        .ok_or(LogError::Mcap(McapError::AttemptedWriteAfterFailure))
-}
-
-fn mcap_error(path: &Path, e: McapError) -> LogError {
+fn sdk_error(path: &Path, e: FoxgloveError) -> LogError {
     match e {
-        McapError::Io(source) => LogError::Io {
+        FoxgloveError::IoError(source) => LogError::Io {
             path: path.to_owned(),
             source,
         },
-        e => LogError::Mcap(e),
+        FoxgloveError::McapError(::mcap::McapError::Io(source)) => LogError::Io {
+            path: path.to_owned(),
+            source,
+        },
+        // the SDK's writer keeps a failed write's cause to itself (it logs it with `tracing`)
+        FoxgloveError::McapError(::mcap::McapError::AttemptedWriteAfterFailure) => LogError::Io {
+            path: path.to_owned(),
+            source: io::Error::other("a write failed during the run: the file is incomplete"),
+        },
+        e => LogError::Foxglove(e),
     }
 }
 
@@ -438,7 +570,8 @@ fn finite_pose(pose: &Isometry3<f64>) -> bool {
         && pose.rotation.coords.iter().all(|x| x.is_finite())
 }
 
-/// Checks what Foxglove needs of the scene and that it holds no number JSON cannot carry.
+/// Checks what Foxglove and ROS 2 need of the scene: unique frames and topics, names each format
+/// takes, finite sizes and poses, colors in [0, 1].
 fn validate(scene: &Scene) -> Result<(), LogError> {
     let invalid = |reason: String| Err(LogError::InvalidScene { reason });
     let mut frames = HashSet::new();
@@ -472,20 +605,33 @@ fn validate(scene: &Scene) -> Result<(), LogError> {
         if group.topic.is_empty() || !topics.insert(group.topic.as_str()) {
             return invalid(format!("series topic `{}` is empty or taken", group.topic));
         }
-        if group.schema.is_empty() || group.schema.starts_with("foxglove.") {
+        if !message_name(&group.schema) || group.schema.starts_with("foxglove.") {
             return invalid(format!(
-                "schema `{}` of {}: a name of its own is needed (not foxglove.*)",
+                "schema `{}` of {}: a name of its own is needed, `package.Message` (not \
+                 foxglove.*: lowercase package, message starting with a capital)",
                 group.schema, group.topic
             ));
         }
         let mut fields = HashSet::new();
         for field in &group.fields {
-            if field.is_empty() || field == "timestamp" || !fields.insert(field.as_str()) {
+            if !field_name(field)
+                || field == "timestamp"
+                || field == "header"
+                || !fields.insert(field.as_str())
+            {
                 return invalid(format!(
-                    "field `{field}` of {} is empty, reserved or repeated",
+                    "field `{field}` of {} is not a name (a lowercase letter, then lowercase \
+                     letters, digits, `_`), reserved (timestamp, header) or repeated",
                     group.topic
                 ));
             }
+        }
+        if group.kind == SeriesKind::Twist && group.fields.len() != 6 {
+            return invalid(format!(
+                "{}: a twist has 6 fields (linear then angular), not {}",
+                group.topic,
+                group.fields.len()
+            ));
         }
         let clash = scene
             .series
@@ -499,4 +645,21 @@ fn validate(scene: &Scene) -> Result<(), LogError> {
         }
     }
     Ok(())
+}
+
+/// A protobuf and ROS 2 field name: a lowercase letter, then lowercase letters, digits, `_`.
+fn field_name(name: &str) -> bool {
+    let mut chars = name.chars();
+    chars.next().is_some_and(|c| c.is_ascii_lowercase())
+        && chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+}
+
+/// `package.Message`: a field name, a dot, a capital letter then letters and digits.
+fn message_name(name: &str) -> bool {
+    name.split_once('.').is_some_and(|(package, message)| {
+        let mut chars = message.chars();
+        field_name(package)
+            && chars.next().is_some_and(|c| c.is_ascii_uppercase())
+            && chars.all(|c| c.is_ascii_alphanumeric())
+    })
 }
