@@ -1,142 +1,141 @@
-"""tpik-sim's MCAP log, read with the `mcap` package and every message validated against the
-JSON schema its channel carries, with the `jsonschema` package (independent of the Rust side)."""
+"""tpik-sim's log for Foxglove, read with the `mcap` package and every message decoded by
+`mcap-protobuf-support` from the protobuf schema its channel carries (independent of the Rust
+side), its values compared with the formulas of the example that wrote it."""
 
 from __future__ import annotations
 
-import copy
-import json
+import math
 import subprocess
 from collections import Counter
 from pathlib import Path
 
 import pytest
-from jsonschema import Draft202012Validator
+from google.protobuf.message import DecodeError
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 from rust_examples import example
 
 ROOT = Path(__file__).resolve().parents[2]
-FOXGLOVE = ROOT / "crates" / "tpik-sim" / "schemas" / "foxglove"
-DRAFT_2020_12 = "https://json-schema.org/draft/2020-12/schema"
+BODIES = ["vehicle", "link1", "object"]
+SERIES = {
+    "/tpik/activations": ("tpik.Activations", ["joint_limits", "manipulability"]),
+    "/tpik/manipulability": ("tpik.Manipulability", ["mu"]),
+    "/tpik/q": ("tpik.JointPositions", ["shoulder", "elbow"]),
+    "/tpik/vehicle_velocity": ("tpik.BodyVelocity", ["vx", "vy", "vz", "wx", "wy", "wz"]),
+}
 
 
-def strict_loads(data: bytes):
-    """JSON as the spec has it: NaN and Infinity are not numbers."""
+def expected_series(topic, t):
+    """What examples/write_log.rs logs at time t."""
+    return {
+        "/tpik/activations": [min(0.5 * t, 1.0), math.exp(-t)],
+        "/tpik/manipulability": [0.02 + 0.01 * t],
+        "/tpik/q": [0.3 * t, -0.1 * t],
+        "/tpik/vehicle_velocity": [0.5 * t - 0.125 * j for j in range(6)],
+    }[topic]
 
-    def reject(constant):
-        raise ValueError(f"{constant} in a message")
 
-    return json.loads(data, parse_constant=reject)
+def expected_pose(t, b):
+    """Body b's translation and quaternion (x, y, z, w) at time t, as write_log places them."""
+    x, yaw = [(0.0, 0.0), (0.8, 0.5), (1.5, 0.0)][b]
+    half = (yaw + 0.2 * t) / 2
+    return (x + math.sin(t), 0.1 * t, -1.0), (0.0, 0.0, math.sin(half), math.cos(half))
 
 
 @pytest.fixture(scope="module")
 def log(tmp_path_factory):
-    """Every (schema, channel, message, json) of the example's log, and its summary."""
+    """The summary and every (schema, channel, message, decoded) of the example's log."""
     path = tmp_path_factory.mktemp("sim_log") / "log.mcap"
-    subprocess.run(
-        example("write_log") + [str(path)],
-        cwd=ROOT,
-        check=True,
-    )
+    subprocess.run(example("write_log") + [str(path)], cwd=ROOT, check=True)
     with open(path, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
-        messages = [
-            (schema, channel, message, strict_loads(message.data))
-            for schema, channel, message in reader.iter_messages()
-        ]
+        messages = list(reader.iter_decoded_messages())
     return summary, messages
 
 
-def validators(messages):
-    """The validator of each topic, from the schema its channel carries."""
-    out = {}
-    for schema, channel, _, _ in messages:
-        if channel.topic not in out:
-            data = json.loads(schema.data)
-            Draft202012Validator.check_schema(data)
-            out[channel.topic] = Draft202012Validator(data)
-    return out
+def nanos(stamp):
+    return stamp.seconds * 10**9 + stamp.nanos
 
 
-def test_channels_and_counts(log):
+def test_channels_schemas_and_counts(log):
     summary, messages = log
     assert summary is not None and summary.statistics is not None
     topics = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
     assert {t: s.name for t, s in topics.items()} == {
         "/tf": "foxglove.FrameTransforms",
         "/scene": "foxglove.SceneUpdate",
-        "/tpik/activations": "tpik.Activations",
-        "/tpik/manipulability": "tpik.Manipulability",
+        **{t: name for t, (name, _) in SERIES.items()},
     }
     for channel in summary.channels.values():
-        assert channel.message_encoding == "json"
-        assert summary.schemas[channel.schema_id].encoding == "jsonschema"
-    for topic in ["/tf", "/scene"]:
-        schema = topics[topic]
-        # A well-known schema, as Foxglove ships it: its name is its title.
-        assert schema.data == (FOXGLOVE / f"{schema.name.split('.')[1]}.json").read_bytes()
-        assert json.loads(schema.data)["title"] == schema.name
-    for topic in ["/tpik/activations", "/tpik/manipulability"]:
-        data = json.loads(topics[topic].data)
-        assert data["$schema"] == DRAFT_2020_12 and data["title"] == topics[topic].name
+        assert channel.message_encoding == "protobuf"
+        assert summary.schemas[channel.schema_id].encoding == "protobuf"
     counts = Counter(channel.topic for _, channel, _, _ in messages)
-    assert counts == {"/tf": 50, "/scene": 1, "/tpik/activations": 50, "/tpik/manipulability": 50}
+    assert counts == {"/scene": 1, "/tf": 50, **{t: 50 for t in SERIES}}
     assert summary.statistics.message_count == len(messages)
 
 
-def test_every_message_validates_against_its_schema(log):
+def test_every_series_value_and_time(log):
     _, messages = log
-    check = validators(messages)
-    for _, channel, message, body in messages:
-        errors = [e.message for e in check[channel.topic].iter_errors(body)]
-        assert not errors, (channel.topic, message.log_time, errors)
+    for _, channel, message, decoded in messages:
+        if channel.topic not in SERIES:
+            continue
+        _, fields = SERIES[channel.topic]
+        # the message has the timestamp and the fields, in order, and nothing else
+        assert [f.name for f in decoded.DESCRIPTOR.fields] == ["timestamp", *fields]
+        assert nanos(decoded.timestamp) == message.log_time
+        t = message.log_time / 1e9
+        got = [getattr(decoded, f) for f in fields]
+        assert got == pytest.approx(expected_series(channel.topic, t), abs=1e-12), channel.topic
 
 
-def test_times_frames_and_entities(log):
+def test_poses_and_frames(log):
     _, messages = log
-    children = set()
-    for _, channel, message, body in messages:
-        stamps = {
-            "/tf": [t["timestamp"] for t in body.get("transforms", [])],
-            "/scene": [e["timestamp"] for e in body.get("entities", [])],
-        }.get(channel.topic, [body.get("timestamp")])
-        for stamp in stamps:
-            assert stamp["sec"] * 10**9 + stamp["nsec"] == message.log_time
-        if channel.topic == "/tf":
-            k = round(message.log_time / 1e8)
-            assert message.log_time == round(k * 0.1 * 1e9)
-            for t in body["transforms"]:
-                assert t["parent_frame_id"] == "world"
-                children.add(t["child_frame_id"])
-                q = t["rotation"]
-                assert abs(sum(q[a] ** 2 for a in "xyzw") - 1.0) < 1e-12
-    scene = [body for _, channel, _, body in messages if channel.topic == "/scene"][0]
-    # Every entity follows a frame that /tf places in the world.
-    assert {e["frame_id"] for e in scene["entities"]} == children == {"vehicle", "link1", "object"}
-    for e in scene["entities"]:
-        assert e["frame_locked"] is True and e["lifetime"] == {"sec": 0, "nsec": 0}
-        assert len(e["cubes"]) + len(e["cylinders"]) + len(e["spheres"]) == 1
+    tf = [(m, d) for _, c, m, d in messages if c.topic == "/tf"]
+    for k, (message, decoded) in enumerate(tf):
+        assert message.log_time == round(k * 0.1 * 1e9)
+        t = message.log_time / 1e9
+        assert [tr.child_frame_id for tr in decoded.transforms] == BODIES
+        for b, tr in enumerate(decoded.transforms):
+            assert tr.parent_frame_id == "world"
+            assert nanos(tr.timestamp) == message.log_time
+            position, quaternion = expected_pose(t, b)
+            got = (tr.translation.x, tr.translation.y, tr.translation.z)
+            assert got == pytest.approx(position, abs=1e-12)
+            q = (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w)
+            assert q == pytest.approx(quaternion, abs=1e-12)
 
 
-def test_the_validation_catches_broken_messages(log):
-    """The check above can fail: altered copies of real messages are rejected."""
+def test_scene_entities_follow_their_frames(log):
     _, messages = log
-    check = validators(messages)
+    (scene,) = [(m, d) for _, c, m, d in messages if c.topic == "/scene"]
+    message, decoded = scene
+    assert message.log_time == 0
+    assert [e.frame_id for e in decoded.entities] == BODIES
+    shapes = [("cubes", (1.5, 1.0, 0.6)), ("cylinders", (0.1, 0.1, 0.4)), ("spheres", (0.3,) * 3)]
+    for e, (kind, size) in zip(decoded.entities, shapes):
+        assert e.id == e.frame_id and e.frame_locked
+        assert (e.lifetime.seconds, e.lifetime.nanos) == (0, 0)
+        for other in ("cubes", "cylinders", "spheres", "arrows", "lines", "triangles", "texts"):
+            assert len(getattr(e, other)) == (1 if other == kind else 0), (e.frame_id, other)
+        (shape,) = getattr(e, kind)
+        assert (shape.size.x, shape.size.y, shape.size.z) == pytest.approx(size)
+    assert decoded.entities[0].cubes[0].color.g == pytest.approx(0.8)
+
+
+def test_the_decoding_catches_broken_messages(log):
+    """The checks above can fail: a message cut short is refused, a changed bit reads another
+    value."""
+    _, messages = log
     first = {}
-    for _, channel, _, body in messages:
-        first.setdefault(channel.topic, body)
-
-    def broken(topic, change):
-        body = copy.deepcopy(first[topic])
-        change(body)
-        return list(check[topic].iter_errors(body))
-
-    assert not broken("/tf", lambda b: None)
-    assert broken("/tf", lambda b: b["transforms"][0]["translation"].update(x="1.0"))
-    assert broken("/tf", lambda b: b["transforms"][1]["rotation"].pop("w"))
-    assert broken("/tf", lambda b: b["transforms"][0]["timestamp"].update(nsec=10**9))
-    assert broken("/scene", lambda b: b["entities"][0].pop("cylinders"))
-    assert broken("/scene", lambda b: b["entities"][0].update(frame_locked=1))
-    assert broken("/tpik/manipulability", lambda b: b.pop("mu"))
-    assert broken("/tpik/manipulability", lambda b: b.update(mu=None))
-    assert broken("/tpik/activations", lambda b: b["timestamp"].update(sec=-1))
+    for _, channel, message, decoded in messages:
+        first.setdefault(channel.topic, (message, decoded))
+    message, decoded = first["/tf"]
+    cls = type(decoded)
+    with pytest.raises(DecodeError):
+        cls.FromString(message.data[:-3])
+    message, _ = first["/tpik/q"]
+    shifted = bytearray(message.data)
+    shifted[-1] ^= 0x40
+    changed = type(first["/tpik/q"][1]).FromString(bytes(shifted))
+    assert changed.elbow != first["/tpik/q"][1].elbow

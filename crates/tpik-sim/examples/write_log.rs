@@ -1,12 +1,15 @@
-//! Writes a small MCAP log (three bodies, two series groups, 50 frames) to the path given:
-//! `cargo run --release -p tpik-sim --example write_log -- out.mcap`. The Python tests validate
-//! it against the schemas it carries; Foxglove opens it as it is.
+//! Writes a small log (three bodies, four series groups, 50 frames) to the path given, for
+//! Foxglove (an MCAP file) or as a ROS 2 bag (a folder): `cargo run --release -p tpik-sim
+//! --example write_log -- out.mcap [foxglove|ros2]`. The Python tests decode every message with
+//! the schemas it carries and compare the values with the formulas below.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use tpik_sim::log::{Body, Geometry, Log, LogError, Scene, SeriesGroup, Visual};
+use tpik_sim::log::{
+    Body, Geometry, Log, LogError, LogFormat, LogOptions, Scene, SeriesGroup, SeriesKind, Visual,
+};
 
 fn scene() -> Scene {
     let body = |frame: &str, geometry, color| Body {
@@ -53,12 +56,27 @@ fn scene() -> Scene {
                 fields: vec!["mu".into()],
                 ..Default::default()
             },
+            SeriesGroup {
+                topic: "/tpik/q".into(),
+                schema: "tpik.JointPositions".into(),
+                fields: vec!["shoulder".into(), "elbow".into()],
+                kind: SeriesKind::JointPositions,
+            },
+            SeriesGroup {
+                topic: "/tpik/vehicle_velocity".into(),
+                schema: "tpik.BodyVelocity".into(),
+                fields: ["vx", "vy", "vz", "wx", "wy", "wz"]
+                    .map(String::from)
+                    .to_vec(),
+                kind: SeriesKind::Twist,
+            },
         ],
     }
 }
 
-fn write(path: &std::path::Path) -> Result<(), LogError> {
-    let mut log = Log::create(path, &scene())?;
+fn write(path: &std::path::Path, format: LogFormat) -> Result<(), LogError> {
+    let options = LogOptions { format, live: None };
+    let mut log = Log::open(Some(path), &scene(), &options)?;
     for k in 0..50 {
         let t = k as f64 * 0.1;
         let pose = |x: f64, yaw: f64| {
@@ -70,16 +88,27 @@ fn write(path: &std::path::Path) -> Result<(), LogError> {
         log.frame(t, &[pose(0.0, 0.0), pose(0.8, 0.5), pose(1.5, 0.0)])?;
         log.series(0, t, &[(0.5 * t).min(1.0), (-t).exp()])?;
         log.series(1, t, &[0.02 + 0.01 * t])?;
+        log.series(2, t, &[0.3 * t, -0.1 * t])?;
+        let twist: Vec<f64> = (0..6).map(|j| 0.5 * t - 0.125 * j as f64).collect();
+        log.series(3, t, &twist)?;
     }
     log.finish()
 }
 
 fn main() -> ExitCode {
-    let Some(path) = std::env::args_os().nth(1).map(PathBuf::from) else {
-        eprintln!("usage: write_log OUTPUT.mcap");
+    let mut args = std::env::args().skip(1);
+    let Some(path) = args.next().map(PathBuf::from) else {
+        eprintln!("usage: write_log OUTPUT [foxglove|ros2]");
         return ExitCode::from(2);
     };
-    match write(&path) {
+    let format = match args.next().as_deref().unwrap_or("foxglove").parse() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("write_log: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match write(&path, format) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("write_log: {e}");

@@ -1,5 +1,5 @@
 //! The live view: the log's channels served on the Foxglove SDK's WebSocket server
-//! (`foxglove.websocket.v1`), which Foxglove connects to at ws://ADDRESS.
+//! (`foxglove.sdk.v1`), which Foxglove connects to at ws://ADDRESS.
 
 use std::net::SocketAddr;
 #[cfg(feature = "live")]

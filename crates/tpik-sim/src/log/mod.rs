@@ -518,7 +518,11 @@ impl Log {
         });
         if let Some((_, yaml)) = &bag {
             // rosbag2 keeps a copy of metadata.yaml in the file, as a metadata record
-            let record = [("serialized_metadata".to_owned(), yaml.clone())].into();
+            let record = [(
+                "serialized_metadata".to_owned(),
+                ros2::serialized_metadata(yaml),
+            )]
+            .into();
             mcap.write_metadata("rosbag2", record)
                 .map_err(|e| sdk_error(&path, e))?;
         }

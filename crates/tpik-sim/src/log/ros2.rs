@@ -722,6 +722,15 @@ pub(crate) fn metadata_yaml(
     y
 }
 
+/// The copy of metadata.yaml that rosbag2 keeps in the MCAP file (a metadata record
+/// "rosbag2", key "serialized_metadata"): the text without its outer key.
+pub(crate) fn serialized_metadata(yaml: &str) -> String {
+    yaml.lines()
+        .skip(1)
+        .map(|l| format!("{}\n", l.strip_prefix("  ").unwrap_or(l)))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use std::f64::consts::FRAC_PI_2;
@@ -1292,12 +1301,7 @@ mod tests {
             })
             .collect();
         let yaml = metadata_yaml(file_name, T0, T0 + (FRAMES - 1) * DT, &counts);
-        // rosbag2 also keeps the metadata in the file, without its outer key.
-        let inner: String = yaml
-            .lines()
-            .skip(1)
-            .map(|l| format!("{}\n", l.strip_prefix("  ").unwrap_or(l)))
-            .collect();
+        let inner = serialized_metadata(&yaml);
         writer
             .write_metadata(&Metadata {
                 name: "rosbag2".into(),

@@ -1,0 +1,112 @@
+"""`tpik --live`: a WebSocket client (the `websockets` package, speaking Foxglove's
+`foxglove.sdk.v1` protocol) connects while the simulated mission runs, sees the log's
+channels advertised, subscribes, and receives /tf, /scene and the activations as they are
+simulated, each decoded from the protobuf schema the server advertised."""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import socket
+import struct
+import subprocess
+import time
+
+import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from rust_examples import binary
+
+websockets = pytest.importorskip("websockets")
+
+SUBSCRIBE = ["/tf", "/scene", "/tpik/activations"]
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def message_class(channel):
+    """The protobuf class of an advertised channel, from its schema (a FileDescriptorSet)."""
+    assert channel["encoding"] == "protobuf" and channel["schemaEncoding"] == "protobuf"
+    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+    pool = descriptor_pool.DescriptorPool()
+    for f in files.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
+
+
+async def watch(port, process, wanted):
+    """Connects (retrying while the run starts), subscribes to `SUBSCRIBE` and collects
+    (topic, log time, message, whether the run was still going) until `wanted` of each."""
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            ws = await websockets.connect(
+                f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=None
+            )
+            break
+        except OSError:
+            assert process.poll() is None, "tpik exited before the server could be reached"
+            assert time.monotonic() < deadline, "the live server never listened"
+            await asyncio.sleep(0.05)
+    async with ws:
+        assert ws.subprotocol == "foxglove.sdk.v1"
+        channels = {}
+        got = []
+        subscribed = {}
+        while min((sum(1 for g in got if g[0] == t) for t in SUBSCRIBE), default=0) < wanted:
+            frame = await asyncio.wait_for(ws.recv(), timeout=30)
+            if isinstance(frame, str):
+                op = json.loads(frame)
+                if op["op"] == "serverInfo":
+                    assert op["name"] == "tpik"
+                elif op["op"] == "advertise":
+                    for c in op["channels"]:
+                        channels[c["topic"]] = c
+                    new = [t for t in SUBSCRIBE if t in channels and t not in subscribed.values()]
+                    subs = []
+                    for t in new:
+                        sid = len(subscribed) + 1
+                        subscribed[sid] = t
+                        subs.append({"id": sid, "channelId": channels[t]["id"]})
+                    if subs:
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                continue
+            assert frame[0] == 0x01, f"opcode {frame[0]}"
+            sid, log_time = struct.unpack_from("<IQ", frame, 1)
+            topic = subscribed[sid]
+            decoded = message_class(channels[topic]).FromString(frame[13:])
+            got.append((topic, log_time, decoded, process.poll() is None))
+    return channels, got
+
+
+def test_a_client_watches_the_mission_while_it_runs(tmp_path):
+    port = free_port()
+    process = subprocess.Popen(
+        binary("tpik")
+        + ["--live", f"127.0.0.1:{port}", "--speed", "2", "--duration", "6", "--no-log"]
+        + ["--no-plots", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        channels, got = asyncio.run(watch(port, process, wanted=2))
+    finally:
+        stdout, _ = process.communicate(timeout=60)
+    assert f"live at ws://127.0.0.1:{port}" in stdout
+    assert process.returncode in (0, 1), stdout  # 6 s cannot grasp: 1, "result: FAILED"
+    assert {"/tf", "/scene", "/tpik/activations", "/tpik/q", "/tpik/thrusts"} <= set(channels)
+    assert all(running for *_, running in got), "messages arrived after the run ended"
+    tf = [m for t, _, m, _ in got if t == "/tf"]
+    assert {"vehicle", "object"} <= {tr.child_frame_id for tr in tf[0].transforms}
+    for topic, log_time, m, _ in got:
+        if topic == "/tpik/activations":
+            names = [f.name for f in m.DESCRIPTOR.fields][1:]
+            assert names and all(0.0 <= getattr(m, n) <= 1.0 for n in names)
+            assert m.timestamp.seconds * 10**9 + m.timestamp.nanos == log_time
+    # the scene, sent again every simulated second, reaches a client that joined late
+    assert any(t == "/scene" and m.entities for t, _, m, _ in got)
+    assert not list(tmp_path.iterdir()), "--no-log wrote a file"

@@ -1,0 +1,159 @@
+"""A trident run's log, in both formats, against the run itself: every message of every
+channel decoded (the Foxglove log by `mcap-protobuf-support` from the schemas in the file, the
+ROS 2 bag by `rosbags`), each series value equal to the Run's array, bit for bit, and the
+vehicle's logged pose equal to the Run's where their times meet."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from tpik.sim import run_scenario
+
+TWISTS = {
+    "/tpik/vehicle_velocity": "vehicle_velocity",
+    "/tpik/vehicle_reference": "vehicle_reference",
+}
+JOINTS = {
+    "/tpik/q": ("q", "position"),
+    "/tpik/qdot": ("qdot", "velocity"),
+    "/tpik/qdot_reference": ("qdot_ref", "velocity"),
+    "/tpik/torques": ("torques", "effort"),
+}
+
+
+def expected(run, topic, k):
+    """The values the log holds for sample k on `topic`, from the Run's arrays."""
+    if topic == "/tpik/activations":
+        return [run.activations[name][k] for name in run.task_names]
+    if topic in JOINTS:
+        return list(getattr(run, JOINTS[topic][0])[k])
+    if topic in TWISTS:
+        return list(getattr(run, TWISTS[topic])[k])
+    if topic == "/tpik/manipulability":
+        mu = run.manipulability[k]
+        return [0.0 if np.isnan(mu) else mu, run.manipulability_bound or 0.0]
+    if topic == "/tpik/goal_error":
+        return [run.ee_position_error[k], run.ee_angle_error[k]]
+    if topic == "/tpik/thrusts":
+        return list(run.thrusts[k])
+    if topic == "/tpik/current":
+        return list(run.current[k])
+    raise AssertionError(f"unexpected topic {topic}")
+
+
+SERIES = [
+    "/tpik/activations",
+    *JOINTS,
+    *TWISTS,
+    "/tpik/manipulability",
+    "/tpik/goal_error",
+    "/tpik/thrusts",
+    "/tpik/current",
+]
+
+
+def foxglove_messages(path):
+    """(topic, log time, [values] or the decoded message) of every message."""
+    out = []
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages():
+            if channel.topic in SERIES:
+                names = [f.name for f in decoded.DESCRIPTOR.fields][1:]
+                stamp = decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos
+                assert stamp == message.log_time
+                value = [getattr(decoded, n) for n in names]
+            else:
+                value = decoded
+            out.append((channel.topic, message.log_time, value))
+    return out
+
+
+def ros2_messages(path):
+    out = []
+    with Reader(path) as reader:
+        store = get_typestore(Stores.ROS2_JAZZY)
+        for conn in reader.connections:
+            types = get_types_from_msg(conn.msgdef.data, conn.msgtype)
+            store.register({n: t for n, t in types.items() if n.startswith("tpik_msgs/")})
+        for conn, time, raw in reader.messages():
+            msg = store.deserialize_cdr(bytes(raw), conn.msgtype)
+            topic = conn.topic
+            if topic in JOINTS:
+                value = list(getattr(msg, JOINTS[topic][1]))
+            elif topic in TWISTS:
+                tw = msg.twist
+                value = [
+                    tw.linear.x,
+                    tw.linear.y,
+                    tw.linear.z,
+                    tw.angular.x,
+                    tw.angular.y,
+                    tw.angular.z,
+                ]
+            elif topic in SERIES:
+                names = [n for n, _ in store.fielddefs[conn.msgtype][1]][1:]
+                value = [getattr(msg, n) for n in names]
+            else:
+                value = msg
+            if topic in SERIES:
+                assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == time
+            out.append((topic, time, value))
+    return out
+
+
+@pytest.fixture(scope="module", params=["foxglove", "ros2"])
+def logged(request, tmp_path_factory):
+    path = tmp_path_factory.mktemp(request.param) / "trident"
+    if request.param == "foxglove":
+        path = path.with_suffix(".mcap")
+    run = run_scenario("trident", seed=1, duration=3.0, log=path, log_format=request.param)
+    read = foxglove_messages if request.param == "foxglove" else ros2_messages
+    return request.param, run, read(path)
+
+
+def test_every_series_value_is_the_runs(logged):
+    _, run, messages = logged
+    times = {round(t * 1e9): k for k, t in enumerate(run.time)}
+    counts = Counter(topic for topic, _, _ in messages)
+    assert {t: counts[t] for t in SERIES} == {t: len(run.time) for t in SERIES}
+    for topic, time, value in messages:
+        if topic in SERIES:
+            k = times[time]
+            assert value == expected(run, topic, k), (topic, run.time[k])
+
+
+def test_the_vehicle_is_where_the_run_has_it(logged):
+    """Frames are logged after a physics step (2 ms), samples every 10 ms: the logged pose
+    is the Run's, interpolated to the frame's time, within what the vehicle moves in 1 ms."""
+    form, run, messages = logged
+    position = run.vehicle_pose[:, :3, 3]
+    frames = set()
+    checked = 0
+    for topic, time, msg in messages:
+        if topic != "/tf":
+            continue
+        frames |= {tr.child_frame_id for tr in msg.transforms}
+        (vehicle,) = [tr for tr in msg.transforms if tr.child_frame_id == "vehicle"]
+        tau = time / 1e9
+        if tau > run.time[-1]:
+            continue
+        t = vehicle.translation if form == "foxglove" else vehicle.transform.translation
+        at = [np.interp(tau, run.time, position[:, i]) for i in range(3)]
+        assert [t.x, t.y, t.z] == pytest.approx(at, abs=1e-3), tau
+        checked += 1
+    assert checked >= 100, checked
+    # the scene draws what /tf places: every entity (marker) on a frame that /tf moves
+    (scene,) = [msg for topic, _, msg in messages if topic == "/scene"]
+    if form == "foxglove":
+        drawn = {e.frame_id for e in scene.entities}
+    else:
+        drawn = {m.header.frame_id for m in scene.markers}
+    assert drawn == frames
+    assert {"vehicle", "object", "seafloor"} <= frames
