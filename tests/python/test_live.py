@@ -15,7 +15,7 @@ import time
 
 import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-from rust_examples import binary
+from rust_examples import binary, example
 
 websockets = pytest.importorskip("websockets")
 
@@ -38,9 +38,10 @@ def message_class(channel):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
 
 
-async def watch(port, process, wanted):
-    """Connects (retrying while the run starts), subscribes to `SUBSCRIBE` and collects
+async def watch(port, process, wanted, subscribe=SUBSCRIBE, decode=None):
+    """Connects (retrying while the run starts), subscribes to `subscribe` and collects
     (topic, log time, message, whether the run was still going) until `wanted` of each."""
+    decode = decode or (lambda channel, data: message_class(channel).FromString(data))
     deadline = time.monotonic() + 60
     while True:
         try:
@@ -57,16 +58,16 @@ async def watch(port, process, wanted):
         channels = {}
         got = []
         subscribed = {}
-        while min((sum(1 for g in got if g[0] == t) for t in SUBSCRIBE), default=0) < wanted:
+        while min((sum(1 for g in got if g[0] == t) for t in subscribe), default=0) < wanted:
             frame = await asyncio.wait_for(ws.recv(), timeout=30)
             if isinstance(frame, str):
                 op = json.loads(frame)
                 if op["op"] == "serverInfo":
-                    assert op["name"] == "tpik"
+                    assert op["name"] in ("tpik", "tpik-rt")
                 elif op["op"] == "advertise":
                     for c in op["channels"]:
                         channels[c["topic"]] = c
-                    new = [t for t in SUBSCRIBE if t in channels and t not in subscribed.values()]
+                    new = [t for t in subscribe if t in channels and t not in subscribed.values()]
                     subs = []
                     for t in new:
                         sid = len(subscribed) + 1
@@ -78,7 +79,7 @@ async def watch(port, process, wanted):
             assert frame[0] == 0x01, f"opcode {frame[0]}"
             sid, log_time = struct.unpack_from("<IQ", frame, 1)
             topic = subscribed[sid]
-            decoded = message_class(channels[topic]).FromString(frame[13:])
+            decoded = decode(channels[topic], frame[13:])
             got.append((topic, log_time, decoded, process.poll() is None))
     return channels, got
 
@@ -110,3 +111,42 @@ def test_a_client_watches_the_mission_while_it_runs(tmp_path):
     # the scene, sent again every simulated second, reaches a client that joined late
     assert any(t == "/scene" and m.entities for t, _, m, _ in got)
     assert not list(tmp_path.iterdir()), "--no-log wrote a file"
+
+
+def test_a_client_watches_tpik_rt_without_the_loop_allocating(tmp_path):
+    """The loopback soak (the loop and a kinematic TRIDENT client) with its live server: the
+    client sees the loop's timing, counters, activations and y while the loop runs, and the
+    loop's thread still allocates nothing (the soak's own check)."""
+    port = free_port()
+    process = subprocess.Popen(
+        example("soak")
+        + ["--duration", "5", "--rate", "200", "--client-rate", "200", "--no-timing-bounds"]
+        + ["--live", f"127.0.0.1:{port}"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    topics = ["/tpik_rt/timing", "/tpik_rt/counters", "/tpik/activations", "/tpik_rt/y"]
+
+    def decode(channel, data):
+        assert channel["encoding"] == "json" and channel["schemaEncoding"] == "jsonschema"
+        message = json.loads(data)
+        schema = json.loads(channel["schema"])
+        assert set(message) == set(schema["properties"]), channel["topic"]
+        return message
+
+    try:
+        _, got = asyncio.run(watch(port, process, wanted=20, subscribe=topics, decode=decode))
+    finally:
+        stdout, _ = process.communicate(timeout=60)
+    assert process.returncode == 0, stdout
+    assert "[ok] no allocation in the loop" in stdout
+    assert all(running for *_, running in got)
+    last = {topic: m for topic, _, m, _ in got}
+    assert 0 < last["/tpik_rt/timing"]["cycle_ns"] < 1e9
+    assert last["/tpik_rt/counters"]["accepted"] > 0
+    assert last["/tpik_rt/counters"]["live_dropped"] == 0
+    assert len(last["/tpik/activations"]) > 5
+    assert all(0.0 <= v <= 1.0 for k, v in last["/tpik/activations"].items() if k != "timestamp")
+    assert {"vx", "wz"} <= set(last["/tpik_rt/y"])
+    seconds = [m["timestamp"]["sec"] + m["timestamp"]["nsec"] * 1e-9 for t, _, m, _ in got]
+    assert max(seconds) > 0.0

@@ -28,6 +28,7 @@ use clap::Parser;
 use tpik_core::dynamic;
 use tpik_rt::alloc::{self, Counting};
 use tpik_rt::histogram::Histogram;
+use tpik_rt::live::Server;
 use tpik_rt::plant::Kinematic;
 use tpik_rt::protocol::Reason;
 use tpik_rt::report::{Kind, Printer};
@@ -63,6 +64,11 @@ struct Args {
     /// shared machine, where other processes decide it (CI). The other checks stay.
     #[arg(long)]
     no_timing_bounds: bool,
+    /// Serve the loop's telemetry on the live WebSocket server at this address while it
+    /// runs (port 0: any). The server's threads allocate, so the whole-process check gives
+    /// way to the loop's and the client's, which stay.
+    #[arg(long, value_name = "ADDR")]
+    live: Option<std::net::SocketAddr>,
 }
 
 fn kib(r: Rss) -> (u64, u64) {
@@ -117,6 +123,16 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     };
     let mut runtime = Runtime::new(config)?;
     client.set_server(runtime.local_addr()?);
+    let live = match args.live {
+        Some(address) => {
+            let (server, feed) =
+                Server::start(address, runtime.task_names(), runtime.joint_names())?;
+            eprintln!("soak: live at ws://{}", server.address());
+            runtime.serve(feed);
+            Some(server)
+        }
+        None => None,
+    };
     let (robot, names) = dynamic::load(root.join("urdf/trident.urdf"))?;
     let ee = names.frame("end_effector").ok_or("no end_effector")?;
     let memory = Memory::open()?;
@@ -234,6 +250,11 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     let client_allocations = alloc::thread() - client_before;
     let (summary, loop_allocations) = loop_thread.join().map_err(|_| "the loop panicked")??;
     let process_allocations = process_at_end.load(Ordering::SeqCst) - process_before;
+    let dropped = live.map(|server| {
+        let dropped = server.dropped();
+        server.stop();
+        dropped
+    });
     let rss_end = memory.rss();
     let warm = Rss {
         resident: warm_resident.load(Ordering::Relaxed),
@@ -256,7 +277,14 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     let checks = [
         ("no allocation in the loop", loop_allocations == 0),
         ("no allocation in the client", client_allocations == 0),
-        ("no allocation in the process", process_allocations == 0),
+        (
+            "no allocation in the process (not checked with --live)",
+            dropped.is_some() || process_allocations == 0,
+        ),
+        (
+            "every cycle's telemetry handed to the live server (with --live)",
+            dropped.is_none_or(|d| d == 0),
+        ),
         (
             "no growth of anonymous memory after warm-up (64 KiB allowed)",
             warm.anonymous == 0 || ae <= aw + 64,

@@ -11,6 +11,8 @@
 //!   session of the robot at a time, so a robot that restarts is answered again.
 //! - [`client`]: a blocking client for the robot's side.
 //! - [`report`]: timing (p50, p99, max, overruns), counters and memory, as text and JSON.
+//! - `live` (feature `live`, default): the telemetry served to Foxglove over a WebSocket,
+//!   handed from the loop through a wait-free ring.
 //! - [`plant`]: a deterministic kinematic TRIDENT for clients that need a robot.
 //! - [`alloc`], [`histogram`], [`timing`], [`sys`]: the counting allocator, the no-heap
 //!   latency histogram, the fixed-rate schedule, the operating system (signals, RSS,
@@ -21,6 +23,8 @@
 pub mod alloc;
 pub mod client;
 pub mod histogram;
+#[cfg(feature = "live")]
+pub mod live;
 pub mod plant;
 pub mod protocol;
 pub mod report;

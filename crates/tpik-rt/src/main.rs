@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use tpik_rt::live::Server;
 use tpik_rt::report::{self, Kind, Printer};
 use tpik_rt::runtime::{DEFAULT_BIND, DEFAULT_PEER};
 use tpik_rt::{Config, Report, Runtime, alloc, sys};
@@ -64,6 +65,15 @@ struct Args {
     /// (needs CAP_SYS_NICE and CAP_IPC_LOCK; an error if refused).
     #[arg(long, value_name = "PRIORITY", value_parser = clap::value_parser!(i32).range(1..=99))]
     realtime_priority: Option<i32>,
+    /// Serve the loop's timing, counters, activations and y to Foxglove on a WebSocket at
+    /// ADDR (default 127.0.0.1:8766), from a thread beside the loop.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8766"
+    )]
+    live: Option<SocketAddr>,
 }
 
 fn number(s: &str) -> Result<f64, String> {
@@ -137,6 +147,17 @@ fn run(args: Args) -> Result<(), Box<dyn Error>> {
     // reports are printed by a thread of their own: a slow terminal or a full pipe must
     // never stall the loop
     let printer = Printer::spawn(report::print_stdio)?;
+    // the live server too (spawned before SCHED_FIFO, which it must not inherit)
+    let live = match args.live {
+        Some(address) => {
+            let (server, feed) =
+                Server::start(address, runtime.task_names(), runtime.joint_names())?;
+            eprintln!("tpik-rt: live at ws://{}", server.address());
+            runtime.serve(feed);
+            Some(server)
+        }
+        None => None,
+    };
     // after the printer's spawn: it must not inherit SCHED_FIFO
     if let Some(p) = args.realtime_priority {
         sys::realtime(p).map_err(|e| format!("--realtime-priority: {e}"))?;
@@ -147,6 +168,9 @@ fn run(args: Args) -> Result<(), Box<dyn Error>> {
         }
     });
     printer.finish();
+    if let Some(server) = live {
+        server.stop();
+    }
     report::print_stdio(&summary);
     Ok(())
 }

@@ -77,6 +77,33 @@ impl Counters {
     pub fn unsafe_commands(&self) -> u64 {
         self.unsafe_by_reason.iter().sum()
     }
+
+    /// Every count but the unsafe commands by reason, named as the JSON report names it.
+    pub fn fields(&self) -> [(&'static str, u64); 21] {
+        [
+            ("datagrams", self.datagrams),
+            ("accepted", self.accepted),
+            ("foreign", self.foreign),
+            ("malformed", self.malformed),
+            ("truncated", self.truncated),
+            ("wrong_version", self.wrong_version),
+            ("non_finite", self.non_finite),
+            ("replayed", self.replayed),
+            ("out_of_order", self.out_of_order),
+            ("session", self.session),
+            ("sessions", self.sessions),
+            ("no_object", self.no_object),
+            ("object_stale", self.object_stale),
+            ("stale", self.stale),
+            ("controller_errors", self.controller_errors),
+            ("steps", self.steps),
+            ("commands", self.commands),
+            ("send_errors", self.send_errors),
+            ("recv_errors", self.recv_errors),
+            ("overruns", self.overruns),
+            ("skipped", self.skipped),
+        ]
+    }
 }
 
 /// Whether a report is periodic or the last one.
@@ -172,37 +199,14 @@ impl Report {
         write_stats(w, "compute_us", &self.compute)?;
         write!(
             w,
-            ",\"overruns\":{},\"skipped\":{},\"counters\":{{\"datagrams\":{},\"accepted\":{},\
-             \"foreign\":{},\"malformed\":{},\"truncated\":{},\"wrong_version\":{},\
-             \"non_finite\":{},\"replayed\":{},\"out_of_order\":{},\"session\":{},\
-             \"sessions\":{},\"no_object\":{},\
-             \"object_stale\":{},\"stale\":{},\"controller_errors\":{},\"steps\":{},\
-             \"commands\":{},\"send_errors\":{},\"recv_errors\":{},\"overruns\":{},\
-             \"skipped\":{}}},\"unsafe\":{{",
-            self.overruns,
-            self.skipped,
-            c.datagrams,
-            c.accepted,
-            c.foreign,
-            c.malformed,
-            c.truncated,
-            c.wrong_version,
-            c.non_finite,
-            c.replayed,
-            c.out_of_order,
-            c.session,
-            c.sessions,
-            c.no_object,
-            c.object_stale,
-            c.stale,
-            c.controller_errors,
-            c.steps,
-            c.commands,
-            c.send_errors,
-            c.recv_errors,
-            c.overruns,
-            c.skipped,
+            ",\"overruns\":{},\"skipped\":{},\"counters\":{{",
+            self.overruns, self.skipped
         )?;
+        for (i, (name, value)) in c.fields().iter().enumerate() {
+            let comma = if i > 0 { "," } else { "" };
+            write!(w, "{comma}\"{name}\":{value}")?;
+        }
+        w.write_all(b"},\"unsafe\":{")?;
         for (i, r) in Reason::ALL.iter().enumerate().skip(1) {
             if i > 1 {
                 w.write_all(b",")?;

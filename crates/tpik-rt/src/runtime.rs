@@ -19,6 +19,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use tpik_core::config::{self, ConfigError};
+#[cfg(feature = "live")]
+use tpik_core::controller::MAX_TASKS;
 use tpik_core::dynamic::{self, AnyController, AnyError};
 
 use crate::alloc;
@@ -208,6 +210,12 @@ pub struct Runtime {
     spare: Spare,
     /// The controller has stepped or switched actions since it was built.
     used: bool,
+    /// The stack's task names and the model's joint names, for telemetry.
+    task_names: Vec<String>,
+    joint_names: Vec<String>,
+    /// Where each cycle's telemetry goes (`--live`).
+    #[cfg(feature = "live")]
+    live: Option<crate::live::Feed>,
 }
 
 impl Runtime {
@@ -259,6 +267,8 @@ impl Runtime {
             ),
         };
         let file = config.stack.display().to_string();
+        let task_names = stack.task_names();
+        let joint_names = names.joints.clone();
         let controller = robot
             .controller(&stack, &names, &file)
             .map_err(StartError::Controller)?;
@@ -291,7 +301,28 @@ impl Runtime {
             histograms: Histograms::boxed(),
             spare,
             used: false,
+            task_names,
+            joint_names,
+            #[cfg(feature = "live")]
+            live: None,
         })
+    }
+
+    /// The stack's task names, in the controller's order.
+    pub fn task_names(&self) -> &[String] {
+        &self.task_names
+    }
+
+    /// The model's joint names, in `q` order.
+    pub fn joint_names(&self) -> &[String] {
+        &self.joint_names
+    }
+
+    /// Hands every cycle's telemetry to `feed` from now on (a wait-free push; see
+    /// [`crate::live`]).
+    #[cfg(feature = "live")]
+    pub fn serve(&mut self, feed: crate::live::Feed) {
+        self.live = Some(feed);
     }
 
     /// The address the socket is bound to (its port when `bind` asked for port 0).
@@ -612,6 +643,25 @@ impl Runtime {
             c.skipped += skipped;
             window_skipped += skipped;
             cycles += 1;
+            #[cfg(feature = "live")]
+            if let Some(feed) = self.live.as_mut() {
+                let mut t = crate::live::Telemetry {
+                    time: now,
+                    cycle_ns: ns(done.duration_since(tick)),
+                    wake_ns: ns(woke.duration_since(tick)),
+                    compute_ns: u64::from(compute_ns),
+                    reason: cmd.reason.code(),
+                    counters: c,
+                    tasks: self.controller.task_count().min(MAX_TASKS),
+                    dof: self.dof,
+                    ..Default::default()
+                };
+                for (i, a) in t.activations[..t.tasks].iter_mut().enumerate() {
+                    *a = self.controller.task_state(i).map_or(0.0, |s| s.1);
+                }
+                t.y[..self.dof].copy_from_slice(cmd.y());
+                feed.offer(&t);
+            }
         }
 
         let summary = report(
