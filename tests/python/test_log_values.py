@@ -5,7 +5,9 @@ vehicle's logged pose equal to the Run's where their times meet."""
 
 from __future__ import annotations
 
+import json
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +17,9 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from tpik.sim import run_scenario
 
+ROOT = Path(__file__).resolve().parents[2]
+# each series topic's field names, as the Foxglove log's schemas have them
+FIELD_NAMES: dict[str, list[str]] = {}
 TWISTS = {
     "/tpik/vehicle_velocity": "vehicle_velocity",
     "/tpik/vehicle_reference": "vehicle_reference",
@@ -66,6 +71,7 @@ def foxglove_messages(path):
         for _, channel, message, decoded in reader.iter_decoded_messages():
             if channel.topic in SERIES:
                 names = [f.name for f in decoded.DESCRIPTOR.fields][1:]
+                FIELD_NAMES.setdefault(channel.topic, names)
                 stamp = decoded.timestamp.seconds * 10**9 + decoded.timestamp.nanos
                 assert stamp == message.log_time
                 value = [getattr(decoded, n) for n in names]
@@ -157,3 +163,26 @@ def test_the_vehicle_is_where_the_run_has_it(logged):
         drawn = {m.header.frame_id for m in scene.markers}
     assert drawn == frames
     assert {"vehicle", "object", "seafloor"} <= frames
+
+
+def test_the_foxglove_layout_plots_what_the_log_has(logged):
+    """docs/foxglove/tpik.json: every plotted `/topic.field` of the simulator's topics is a
+    field of that topic's messages (the tpik-rt panel's are checked against its telemetry)."""
+    form, _, messages = logged
+    if form != "foxglove":
+        pytest.skip("the layout is for the Foxglove log")
+    layout = json.loads((ROOT / "docs" / "foxglove" / "tpik.json").read_text())
+    fields = {}
+    for topic, _, value in messages:
+        if topic in SERIES and topic not in fields:
+            fields[topic] = set(FIELD_NAMES[topic])
+    rt = {"cycle_ns", "wake_ns", "compute_ns", "reason"}
+    paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
+    assert len(paths) > 10
+    for path in paths:
+        topic, field = path.rsplit(".", 1)
+        if topic == "/tpik_rt/timing":
+            assert field in rt, path
+        else:
+            assert field in fields[topic], path
+    assert layout["configById"]["3D!scene"]["followTf"] == "vehicle"
