@@ -172,10 +172,8 @@ def test_the_foxglove_layout_plots_what_the_log_has(logged):
     if form != "foxglove":
         pytest.skip("the layout is for the Foxglove log")
     layout = json.loads((ROOT / "docs" / "foxglove" / "tpik.json").read_text())
-    fields = {}
-    for topic, _, value in messages:
-        if topic in SERIES and topic not in fields:
-            fields[topic] = set(FIELD_NAMES[topic])
+    seen = {topic for topic, _, _ in messages}
+    fields = {topic: set(names) for topic, names in FIELD_NAMES.items() if topic in seen}
     rt = {"cycle_ns", "wake_ns", "compute_ns", "reason"}
     paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
     assert len(paths) > 10
