@@ -288,5 +288,15 @@ fn a_diverging_simulation_is_an_error_naming_it_and_its_partial_log_is_valid() {
         "a complete MCAP file"
     );
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
-    assert!(summary.channels.values().any(|c| c.topic == "/tf"));
+    // the scene and the sample before the failing step; no frame yet (the first step failed)
+    // and the SDK writes a channel with its first message
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    for topic in ["/scene", "/tpik/activations", "/tpik/q", "/tpik/thrusts"] {
+        assert!(topics.contains(&topic), "{topic} not in {topics:?}");
+    }
+    assert_eq!(summary.stats.as_ref().map(|s| s.message_count), Some(12));
 }
