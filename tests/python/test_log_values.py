@@ -6,6 +6,9 @@ vehicle's logged pose equal to the Run's where their times meet."""
 from __future__ import annotations
 
 import json
+import struct
+import subprocess
+import sys
 from collections import Counter
 from pathlib import Path
 
@@ -121,11 +124,11 @@ def logged(request, tmp_path_factory):
         path = path.with_suffix(".mcap")
     run = run_scenario("trident", seed=1, duration=3.0, log=path, log_format=request.param)
     read = foxglove_messages if request.param == "foxglove" else ros2_messages
-    return request.param, run, read(path)
+    return request.param, run, read(path), path
 
 
 def test_every_series_value_is_the_runs(logged):
-    _, run, messages = logged
+    _, run, messages, _ = logged
     times = {round(t * 1e9): k for k, t in enumerate(run.time)}
     counts = Counter(topic for topic, _, _ in messages)
     assert {t: counts[t] for t in SERIES} == {t: len(run.time) for t in SERIES}
@@ -138,7 +141,7 @@ def test_every_series_value_is_the_runs(logged):
 def test_the_vehicle_is_where_the_run_has_it(logged):
     """Frames are logged after a physics step (2 ms), samples every 10 ms: the logged pose
     is the Run's, interpolated to the frame's time, within what the vehicle moves in 1 ms."""
-    form, run, messages = logged
+    form, run, messages, _ = logged
     position = run.vehicle_pose[:, :3, 3]
     frames = set()
     checked = 0
@@ -168,7 +171,7 @@ def test_the_vehicle_is_where_the_run_has_it(logged):
 def test_the_foxglove_layout_plots_what_the_log_has(logged):
     """docs/foxglove/tpik.json: every plotted `/topic.field` of the simulator's topics is a
     field of that topic's messages (the tpik-rt panel's are checked against its telemetry)."""
-    form, _, messages = logged
+    form, _, messages, _ = logged
     if form != "foxglove":
         pytest.skip("the layout is for the Foxglove log")
     layout = json.loads((ROOT / "docs" / "foxglove" / "tpik.json").read_text())
@@ -184,3 +187,20 @@ def test_the_foxglove_layout_plots_what_the_log_has(logged):
         else:
             assert field in fields[topic], path
     assert layout["configById"]["3D!scene"]["followTf"] == "vehicle"
+
+
+def test_the_scene_renders_from_the_log(logged, tmp_path):
+    """scripts/render_scene.py draws the README's picture from a Foxglove log alone."""
+    form, _, _, log = logged
+    if form != "foxglove":
+        pytest.skip("it reads the Foxglove log")
+    out = tmp_path / "scene.png"
+    subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "render_scene.py"), str(log), str(out)],
+        check=True,
+    )
+    with out.open("rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = struct.unpack(">II", head[16:24])
+    assert width > 600 and height > 400
