@@ -87,6 +87,19 @@ impl Feed {
 }
 
 /// The server and its thread.
+///
+/// ```
+/// use tpik_rt::live::{Server, Telemetry};
+///
+/// let tasks = ["level 1: joint_limits".to_string()];
+/// let joints = ["shoulder".to_string()];
+/// let (server, mut feed) = Server::start("127.0.0.1:0".parse()?, &tasks, &joints)?;
+/// // in the loop, every cycle: a copy into the ring, never a wait
+/// feed.offer(&Telemetry { time: 0.01, tasks: 1, dof: 7, ..Default::default() });
+/// assert_ne!(server.address().port(), 0);
+/// server.stop(); // publishes what is left, then closes
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct Server {
     address: SocketAddr,
     stop: Arc<AtomicBool>,

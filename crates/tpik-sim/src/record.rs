@@ -8,7 +8,6 @@ use crate::log::{Body, Geometry, Log, LogOptions, Scene, SeriesGroup, SeriesKind
 use crate::plant::SEAFLOOR;
 use crate::run::Sample;
 use crate::simulation::Simulation;
-use crate::water::hydrodynamics::Shape;
 
 /// The topic of the closure violation, logged when the hands hold a payload: the drift of
 /// the two holding frames' relative pose, the payload joints' error, the hands' internal
@@ -91,14 +90,6 @@ fn task_fields(names: &[String]) -> Vec<String> {
     out
 }
 
-fn geometry(s: &Shape) -> Geometry {
-    match *s {
-        Shape::Box { size } => Geometry::Box { size },
-        Shape::Cylinder { radius, length } => Geometry::Cylinder { radius, length },
-        Shape::Sphere { radius } => Geometry::Sphere { radius },
-    }
-}
-
 /// Writes a simulation's log.
 pub(crate) struct Logger {
     log: Log,
@@ -122,7 +113,7 @@ impl Logger {
                     .visuals
                     .iter()
                     .map(|(s, origin, color)| Visual {
-                        geometry: geometry(s),
+                        geometry: *s,
                         origin: *origin,
                         color: *color,
                     })

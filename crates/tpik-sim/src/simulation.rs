@@ -50,6 +50,21 @@ pub struct KclInput {
 }
 
 /// A scenario, built and running.
+///
+/// ```
+/// use tpik_sim::{Scenario, Simulation};
+///
+/// // the built-in mission, its first half second, with its log
+/// let overrides = [("duration".to_string(), toml::Value::Float(0.5))];
+/// let scenario = Scenario::load("trident", &overrides)?;
+/// let log = std::env::temp_dir().join("tpik-doc-trident.mcap");
+/// let run = Simulation::new(scenario)?
+///     .run(Some(&log), &mut |_t| {})
+///     .map_err(|(e, _partial)| e)?;
+/// assert_eq!(run.samples.len(), 50); // the controller at 100 Hz
+/// assert!(run.samples.iter().all(|s| s.q.iter().all(|q| q.is_finite())));
+/// # Ok::<(), tpik_sim::SimError>(())
+/// ```
 pub struct Simulation {
     scenario: Scenario,
     plant: Plant,

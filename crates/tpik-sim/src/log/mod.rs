@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use ::foxglove::{Context, FoxgloveError, McapWriterHandle, PartialMetadata, RawChannel};
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Isometry3;
 
 /// The topic of the bodies' poses.
 pub const TF_TOPIC: &str = "/tf";
@@ -31,27 +31,9 @@ pub const SCENE_TOPIC: &str = "/scene";
 /// The frame the poses are given in: the parent of every body's frame.
 pub const WORLD_FRAME: &str = "world";
 
-/// A shape of a body's visual, in the body's frame.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Geometry {
-    /// A box of edges `size`, centred on its origin.
-    Box {
-        /// Its edges, m.
-        size: Vector3<f64>,
-    },
-    /// A cylinder along its z, centred on its origin.
-    Cylinder {
-        /// Its radius, m.
-        radius: f64,
-        /// Its length along z, m.
-        length: f64,
-    },
-    /// A sphere centred on its origin.
-    Sphere {
-        /// Its radius, m.
-        radius: f64,
-    },
-}
+/// A shape of a body's visual, in the body's frame: the shapes the water acts on (boxes,
+/// cylinders along their z, spheres, each centred on its origin).
+pub use crate::water::hydrodynamics::Shape as Geometry;
 
 /// A shape placed in a body's frame, with its rgba color in [0, 1].
 #[derive(Debug, Clone, PartialEq)]
@@ -280,6 +262,37 @@ struct Channel {
 
 /// A log being written. Dropping it finishes the file, as [`Log::finish`] does but without
 /// reporting errors.
+///
+/// ```
+/// use nalgebra::{Isometry3, Vector3};
+/// use tpik_sim::log::{Body, Geometry, Log, Scene, SeriesGroup, Visual};
+///
+/// let scene = Scene {
+///     bodies: vec![Body {
+///         frame: "vehicle".into(),
+///         visuals: vec![Visual {
+///             geometry: Geometry::Box { size: Vector3::new(1.5, 1.0, 0.6) },
+///             origin: Isometry3::identity(),
+///             color: [1.0, 0.8, 0.0, 1.0],
+///         }],
+///     }],
+///     series: vec![SeriesGroup {
+///         topic: "/depth".into(),
+///         schema: "demo.Depth".into(),
+///         fields: vec!["z".into()],
+///         ..Default::default()
+///     }],
+/// };
+/// let path = std::env::temp_dir().join("tpik-doc-log.mcap");
+/// let mut log = Log::create(&path, &scene)?;
+/// for k in 0..10 {
+///     let t = 0.1 * k as f64;
+///     log.frame(t, &[Isometry3::translation(0.0, 0.0, -t)])?;
+///     log.series(0, t, &[-t])?;
+/// }
+/// log.finish()?; // /tf, /scene and /depth, for Foxglove
+/// # Ok::<(), tpik_sim::log::LogError>(())
+/// ```
 pub struct Log {
     path: Option<PathBuf>,
     format: LogFormat,
