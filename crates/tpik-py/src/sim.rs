@@ -344,21 +344,11 @@ pub(crate) fn scenario_name(obj: &Bound<'_, PyAny>) -> PyResult<String> {
 /// Whether the log's MCAP file (a bag's, in its folder) starts and ends with MCAP's magic: a
 /// log that was closed properly.
 fn closed_log(path: &Path, format: LogFormat) -> bool {
-    match format {
-        LogFormat::Foxglove => closed_mcap(path),
-        LogFormat::Ros2 => {
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-            name.is_some_and(|n| closed_mcap(&path.join(format!("{n}_0.mcap"))))
-        }
-    }
-}
-
-/// Whether `path` starts and ends with MCAP's magic.
-fn closed_mcap(path: &Path) -> bool {
     use std::io::{Read, Seek, SeekFrom};
+    let path = tpik_sim::log::mcap_file(path, format);
     const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
     let ends = || -> std::io::Result<bool> {
-        let mut f = std::fs::File::open(path)?;
+        let mut f = std::fs::File::open(&path)?;
         let (mut head, mut tail) = ([0u8; 8], [0u8; 8]);
         f.read_exact(&mut head)?;
         f.seek(SeekFrom::End(-8))?;

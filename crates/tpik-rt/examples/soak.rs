@@ -124,15 +124,12 @@ fn soak(args: Args) -> Result<bool, Box<dyn Error>> {
     let mut runtime = Runtime::new(config)?;
     client.set_server(runtime.local_addr()?);
     let live = match args.live {
-        Some(address) => {
-            let (server, feed) =
-                Server::start(address, runtime.task_names(), runtime.joint_names())?;
-            eprintln!("soak: live at ws://{}", server.address());
-            runtime.serve(feed);
-            Some(server)
-        }
+        Some(address) => Some(Server::attach(&mut runtime, address)?),
         None => None,
     };
+    if let Some(server) = &live {
+        eprintln!("soak: live at ws://{}", server.address());
+    }
     let (robot, names) = dynamic::load(root.join("urdf/trident.urdf"))?;
     let ee = names.frame("end_effector").ok_or("no end_effector")?;
     let memory = Memory::open()?;

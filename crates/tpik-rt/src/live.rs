@@ -24,6 +24,7 @@ use tpik_core::controller::MAX_TASKS;
 
 use crate::protocol::MAX_DOF;
 use crate::report::Counters;
+use crate::runtime::Runtime;
 
 /// Cycles the ring holds: 4 s at 1 kHz.
 const RING: usize = 4096;
@@ -212,6 +213,14 @@ impl Server {
         ))
     }
 
+    /// [`start`](Self::start) with `runtime`'s task and joint names, its feed handed to
+    /// `runtime` ([`Runtime::serve`]).
+    pub fn attach(runtime: &mut Runtime, address: SocketAddr) -> Result<Server, LiveError> {
+        let (server, feed) = Server::start(address, runtime.task_names(), runtime.joint_names())?;
+        runtime.serve(feed);
+        Ok(server)
+    }
+
     /// The address it listens on.
     pub fn address(&self) -> SocketAddr {
         self.address
@@ -272,6 +281,9 @@ fn channel(
 
 /// Publishes one cycle's values on the channels a viewer subscribes to.
 fn publish(channels: &[(Arc<RawChannel>, Vec<String>)], t: &Telemetry, dropped: u64) {
+    if !channels.iter().any(|(raw, _)| raw.has_sinks()) {
+        return; // no viewer subscribed: nothing to build
+    }
     let nanos = (t.time.max(0.0) * 1e9) as u64;
     let mut counters: Vec<f64> = t.counters.fields().iter().map(|(_, v)| *v as f64).collect();
     counters.push(dropped as f64);
@@ -284,7 +296,7 @@ fn publish(channels: &[(Arc<RawChannel>, Vec<String>)], t: &Telemetry, dropped: 
     let values: [&[f64]; 4] = [&timing, &counters, &t.activations[..t.tasks], &t.y[..t.dof]];
     for ((raw, fields), values) in channels.iter().zip(values) {
         if !raw.has_sinks() {
-            continue; // no viewer subscribed: nothing to build
+            continue;
         }
         let mut message = Map::new();
         message.insert(

@@ -149,15 +149,12 @@ fn run(args: Args) -> Result<(), Box<dyn Error>> {
     let printer = Printer::spawn(report::print_stdio)?;
     // the live server too (spawned before SCHED_FIFO, which it must not inherit)
     let live = match args.live {
-        Some(address) => {
-            let (server, feed) =
-                Server::start(address, runtime.task_names(), runtime.joint_names())?;
-            eprintln!("tpik-rt: live at ws://{}", server.address());
-            runtime.serve(feed);
-            Some(server)
-        }
+        Some(address) => Some(Server::attach(&mut runtime, address)?),
         None => None,
     };
+    if let Some(server) = &live {
+        eprintln!("tpik-rt: live at ws://{}", server.address());
+    }
     // after the printer's spawn: it must not inherit SCHED_FIFO
     if let Some(p) = args.realtime_priority {
         sys::realtime(p).map_err(|e| format!("--realtime-priority: {e}"))?;

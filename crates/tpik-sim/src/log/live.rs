@@ -51,14 +51,6 @@ impl Server {
         self.address
     }
 
-    /// How many clients are connected.
-    pub(super) fn clients(&self) -> usize {
-        #[cfg(feature = "live")]
-        return self.handle.client_count();
-        #[cfg(not(feature = "live"))]
-        0
-    }
-
     /// Stops it, waiting for its connections to close.
     pub(super) fn stop(self) {
         #[cfg(feature = "live")]

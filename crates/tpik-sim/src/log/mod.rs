@@ -219,16 +219,6 @@ pub enum LogFormat {
     Ros2,
 }
 
-impl LogFormat {
-    /// Its name on the command line and in Python: "foxglove" or "ros2".
-    pub fn name(self) -> &'static str {
-        match self {
-            LogFormat::Foxglove => "foxglove",
-            LogFormat::Ros2 => "ros2",
-        }
-    }
-}
-
 impl std::str::FromStr for LogFormat {
     type Err = String;
 
@@ -258,6 +248,23 @@ struct Channel {
     schema: String,
     last: Option<u64>,
     count: u64,
+}
+
+impl Channel {
+    fn write(&mut self, nanos: u64, data: &[u8]) {
+        self.raw
+            .log_with_meta(data, PartialMetadata::with_log_time(nanos));
+        self.last = Some(nanos);
+        self.count += 1;
+    }
+}
+
+/// The MCAP file of a log at `path`: the file itself, or the bag's in its folder.
+pub fn mcap_file(path: &Path, format: LogFormat) -> PathBuf {
+    match format {
+        LogFormat::Foxglove => path.to_owned(),
+        LogFormat::Ros2 => writer::bag_file(path),
+    }
 }
 
 /// A log being written. Dropping it finishes the file, as [`Log::finish`] does but without
@@ -307,8 +314,6 @@ pub struct Log {
     scene: Vec<u8>,
     next_scene: u64,
     buffer: Vec<u8>,
-    first: Option<u64>,
-    end: u64,
 }
 
 const TF: usize = 0;
@@ -344,11 +349,9 @@ impl Log {
             bodies: scene.bodies.clone(),
             series: scene.series.clone(),
             channels: Vec::new(),
-            scene: Vec::new(),
-            next_scene: 0,
+            scene: writer::scene(options.format, &scene.bodies),
+            next_scene: 1_000_000_000,
             buffer: Vec::new(),
-            first: None,
-            end: 0,
         };
         let schemas = writer::schemas(options.format, scene);
         for (topic, schema) in [TF_TOPIC, SCENE_TOPIC]
@@ -358,11 +361,7 @@ impl Log {
         {
             log.add_channel(topic, schema)?;
         }
-        log.scene = writer::scene(options.format, &log.bodies);
-        log.next_scene = 1_000_000_000;
-        let scene = std::mem::take(&mut log.scene);
-        log.write(SCENE, 0, &scene);
-        log.scene = scene;
+        log.channels[SCENE].write(0, &log.scene);
         Ok(log)
     }
 
@@ -386,15 +385,11 @@ impl Log {
             }
         }
         if self.live.is_some() && nanos >= self.next_scene {
-            let scene = std::mem::take(&mut self.scene);
-            self.write(SCENE, nanos, &scene);
-            self.scene = scene;
+            self.channels[SCENE].write(nanos, &self.scene);
             self.next_scene = nanos + 1_000_000_000;
         }
-        let mut buffer = std::mem::take(&mut self.buffer);
-        writer::frame(self.format, nanos, &self.bodies, poses, &mut buffer);
-        self.write(TF, nanos, &buffer);
-        self.buffer = buffer;
+        writer::frame(self.format, nanos, &self.bodies, poses, &mut self.buffer);
+        self.channels[TF].write(nanos, &self.buffer);
         Ok(())
     }
 
@@ -423,10 +418,8 @@ impl Log {
                 });
             }
         }
-        let mut buffer = std::mem::take(&mut self.buffer);
-        writer::series(self.format, nanos, series, values, &mut buffer);
-        self.write(SERIES + group, nanos, &buffer);
-        self.buffer = buffer;
+        writer::series(self.format, nanos, series, values, &mut self.buffer);
+        self.channels[SERIES + group].write(nanos, &self.buffer);
         Ok(())
     }
 
@@ -452,11 +445,6 @@ impl Log {
     /// The address the live server listens on, if it runs.
     pub fn live_address(&self) -> Option<SocketAddr> {
         self.live.as_ref().map(live::Server::address)
-    }
-
-    /// How many viewers are connected to the live server (0 without one).
-    pub fn viewers(&self) -> usize {
-        self.live.as_ref().map_or(0, live::Server::clients)
     }
 
     fn add_channel(&mut self, topic: &str, schema: ::foxglove::Schema) -> Result<(), LogError> {
@@ -502,16 +490,6 @@ impl Log {
         }
     }
 
-    fn write(&mut self, channel: usize, nanos: u64, data: &[u8]) {
-        let c = &mut self.channels[channel];
-        c.raw
-            .log_with_meta(data, PartialMetadata::with_log_time(nanos));
-        c.last = Some(nanos);
-        c.count += 1;
-        self.first = Some(self.first.map_or(nanos, |f| f.min(nanos)));
-        self.end = self.end.max(nanos);
-    }
-
     /// Finishes the file and stops the server, once.
     fn close(&mut self) -> Result<(), LogError> {
         if let Some(server) = self.live.take() {
@@ -527,7 +505,14 @@ impl Log {
                 .iter()
                 .map(|c| (c.topic.clone(), c.schema.clone(), c.count))
                 .collect();
-            writer::ros2_metadata(&path, self.first.unwrap_or(0), self.end, &topics)
+            // the scene, logged at 0 when the log opened, is the first message
+            let end = self
+                .channels
+                .iter()
+                .filter_map(|c| c.last)
+                .max()
+                .unwrap_or(0);
+            writer::ros2_metadata(&path, 0, end, &topics)
         });
         if let Some((_, yaml)) = &bag {
             // rosbag2 keeps a copy of metadata.yaml in the file, as a metadata record

@@ -13,7 +13,7 @@ use nalgebra::Isometry3;
 use super::{Body, LogError, LogFormat, Scene, SeriesGroup, foxglove as fox, protobuf, ros2};
 
 /// The MCAP file of a bag: `<folder>/<folder name>_0.mcap`, as rosbag2 names it.
-fn bag_file(folder: &Path) -> PathBuf {
+pub(super) fn bag_file(folder: &Path) -> PathBuf {
     let name = folder
         .file_name()
         .map_or_else(|| "log".into(), |n| n.to_string_lossy().into_owned());
