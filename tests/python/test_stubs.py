@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import tpik
 import tpik._tpik
+import tpik.coop
 import tpik.sim
 
 PACKAGE = Path(tpik.__file__).parent
@@ -53,8 +54,8 @@ def module_names(module) -> dict[str, set[str] | None]:
 
 @pytest.mark.parametrize(
     ("module", "stub"),
-    [(tpik._tpik, "_tpik.pyi"), (tpik.sim, "sim.pyi")],
-    ids=["tpik._tpik", "tpik.sim"],
+    [(tpik._tpik, "_tpik.pyi"), (tpik.sim, "sim.pyi"), (tpik.coop, "coop.pyi")],
+    ids=["tpik._tpik", "tpik.sim", "tpik.coop"],
 )
 def test_the_stubs_name_what_the_module_has(module, stub):
     stubbed, actual = stub_names(PACKAGE / stub), module_names(module)
@@ -71,7 +72,9 @@ def test_the_stubs_name_what_the_module_has(module, stub):
         )
 
 
-@pytest.mark.parametrize("module", [tpik._tpik, tpik.sim], ids=["tpik._tpik", "tpik.sim"])
+@pytest.mark.parametrize(
+    "module", [tpik._tpik, tpik.sim, tpik.coop], ids=["tpik._tpik", "tpik.sim", "tpik.coop"]
+)
 def test_every_public_object_has_a_docstring(module):
     undocumented = []
     for name, members in module_names(module).items():

@@ -42,7 +42,7 @@ use crate::model::{ManipulabilityRows, Model};
 use crate::scalar::Real;
 use crate::tasks::{
     Altitude, AnyTask, ArmPosture, CameraCentering, Closure, FrameOrientation, FramePosition, Goal,
-    HorizontalDistance, JointLimits, ManipulabilityTask, Tilt, VehicleHeading,
+    HeldObject, HorizontalDistance, JointLimits, ManipulabilityTask, Tilt, VehicleHeading,
 };
 
 /// A stack file that cannot become a controller: the file, the element and the field.
@@ -374,6 +374,24 @@ pub enum TaskConfig {
         /// Gain of the drift correction.
         gain: f64,
     },
+    /// An object `frame` holds at `grasp` (its pose in the frame) to `goal`: six rows in the
+    /// object's own twist (what two cooperating agents exchange).
+    HeldObject {
+        /// The holding frame (a link name).
+        frame: String,
+        /// The object's pose in the frame.
+        grasp: PoseConfig,
+        /// The object's goal.
+        goal: GoalConfig,
+        /// Gain.
+        gain: f64,
+        /// Largest reference speed (m/s).
+        #[serde(default = "infinite")]
+        max_speed: f64,
+        /// Largest reference rate (rad/s).
+        #[serde(default = "infinite")]
+        max_rate: f64,
+    },
 }
 
 impl TaskConfig {
@@ -391,6 +409,7 @@ impl TaskConfig {
             TaskConfig::VehicleHeading { .. } => "vehicle_heading",
             TaskConfig::ArmPosture { .. } => "arm_posture",
             TaskConfig::Closure { .. } => "closure",
+            TaskConfig::HeldObject { .. } => "held_object",
         }
     }
 }
@@ -713,6 +732,35 @@ impl StackConfig {
                                     frame(&element, "b", b)?,
                                     pose(relative),
                                     t(*gain),
+                                )
+                                .map_err(e)?,
+                            )
+                        }
+                        TaskConfig::HeldObject {
+                            frame: f,
+                            grasp,
+                            goal: g,
+                            gain,
+                            max_speed,
+                            max_rate,
+                        } => {
+                            if !grasp.xyz.iter().chain(&grasp.rpy).all(|v| v.is_finite()) {
+                                return Err(ConfigError {
+                                    file: file.into(),
+                                    element: element.clone(),
+                                    field: "grasp".into(),
+                                    message: "the grasp pose is not finite".into(),
+                                });
+                            }
+                            AnyTask::HeldObject(
+                                HeldObject::new(
+                                    &model,
+                                    frame(&element, "frame", f)?,
+                                    pose(grasp),
+                                    goal(g).map_err(e)?,
+                                    t(*gain),
+                                    t(*max_speed),
+                                    t(*max_rate),
                                 )
                                 .map_err(e)?,
                             )

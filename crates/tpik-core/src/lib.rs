@@ -15,6 +15,7 @@
 //! - [`model`]: the vehicle-manipulator kinematic model (frames, Jacobians, manipulability);
 //! - [`tasks`]: the task library (section 3.1 and generic objectives);
 //! - [`controller`]: the kinematic control layer: a stack of tasks solved from the state.
+//! - [`coop`]: two agents carrying one object over a slow, lossy link (the paper's next step).
 //! - `dynamic` (feature `config`): robots and controllers whose size is chosen at run time.
 #![no_std]
 #![warn(missing_docs)]
@@ -23,6 +24,7 @@ pub mod activation;
 #[cfg(feature = "config")]
 pub mod config;
 pub mod controller;
+pub mod coop;
 #[cfg(feature = "config")]
 pub mod dynamic;
 pub mod error;

@@ -113,6 +113,16 @@ pub(crate) fn matrix_into(
     Ok(r)
 }
 
+/// Appends a float64 matrix of any shape, row-major, to `out`; returns (rows, columns).
+pub(crate) fn matrix_any(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    out: &mut Vec<f64>,
+) -> PyResult<(usize, usize)> {
+    let shape = extend::<numpy::Ix2>(obj, name, out)?;
+    Ok((shape[0], shape[1]))
+}
+
 /// A 4×4 homogeneous transform as an isometry (its rotation block must be a rotation).
 pub(crate) fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Isometry3<f64>> {
     float_array(obj, name, 2)?;

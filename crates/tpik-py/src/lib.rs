@@ -6,6 +6,7 @@
 mod arrays;
 mod campaign;
 mod controller;
+mod coop;
 mod dispatch;
 mod errors;
 mod hierarchy;
@@ -25,6 +26,7 @@ fn _tpik(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::Controller>()?;
     m.add_class::<controller::TaskState>()?;
     sim::register(m)?;
+    coop::register(m)?;
     m.add("MAX_DOF", dispatch::MAX_DOF)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -346,6 +346,13 @@ impl<T: Real, const N: usize, const L: usize, const R: usize> Solver<T, N, L, R>
         &self.state.rho
     }
 
+    /// `Q`, the regularized projector onto what the levels given so far leave free (eq. 20;
+    /// iCAT's `Q`): `I` after a [`reset`](Self::reset). Formed on request (`N×N`); the
+    /// recursion itself keeps it in the coordinates of the directions constrained.
+    pub fn projector(&self) -> SMatrix<T, N, N> {
+        self.state.projector()
+    }
+
     /// The reports of the levels solved since the last [`reset`](Self::reset).
     pub fn reports(&self) -> &[LevelReport<T>] {
         &self.reports[..self.levels.min(L)]

@@ -382,6 +382,24 @@ impl<T: Real, const N: usize> State<T, N> {
         }
     }
 
+    /// `Q = I - Z K Zᵀ`, formed (`N×N`).
+    pub(crate) fn projector(&self) -> SMatrix<T, N, N> {
+        let d = self.d;
+        let mut q = SMatrix::<T, N, N>::identity();
+        for a in 0..d {
+            for b in 0..d {
+                let k = self.k[(a, b)];
+                if k != T::zero() {
+                    let (za, zb) = (col(&self.z, a), col(&self.z, b));
+                    for c in 0..N {
+                        axpy(col_mut(&mut q, c), -k * zb[c], za);
+                    }
+                }
+            }
+        }
+        q
+    }
+
     /// `ρ ← ρ + Z δ`: the velocity increment of a level from its coordinates.
     pub(crate) fn expand(&self, delta: &SVector<T, N>) -> SVector<T, N> {
         let mut dy = SVector::<T, N>::zeros();

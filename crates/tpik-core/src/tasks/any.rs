@@ -2,7 +2,7 @@
 
 use super::{
     Altitude, ArmPosture, CameraCentering, Closure, Context, FrameOrientation, FramePosition,
-    HorizontalDistance, JointLimits, ManipulabilityTask, Rows, Task, TaskState, Tilt,
+    HeldObject, HorizontalDistance, JointLimits, ManipulabilityTask, Rows, Task, TaskState, Tilt,
     VehicleHeading,
 };
 use crate::error::Result;
@@ -33,6 +33,8 @@ pub enum AnyTask<T: Real, const N: usize> {
     ArmPosture(ArmPosture<T, N>),
     /// [`Closure`].
     Closure(Closure<T>),
+    /// [`HeldObject`].
+    HeldObject(HeldObject<T>),
 }
 
 macro_rules! each {
@@ -49,6 +51,7 @@ macro_rules! each {
             AnyTask::VehicleHeading($t) => $e,
             AnyTask::ArmPosture($t) => $e,
             AnyTask::Closure($t) => $e,
+            AnyTask::HeldObject($t) => $e,
         }
     };
 }

@@ -8,10 +8,11 @@ Python, at nearly native speed:
 - :class:`Robot`: a model loaded from URDF, its kinematics (world ENU, vehicle FLU);
 - :class:`Task`: the task library (joint limits, manipulability, camera centering, ...);
 - :class:`Controller`: a stack of tasks (from a TOML file or Python) stepped from a state;
-- :mod:`tpik.sim`: scenarios simulated in water (:func:`tpik.sim.run_scenario`).
+- :mod:`tpik.sim`: scenarios simulated in water (:func:`tpik.sim.run_scenario`);
+- :mod:`tpik.coop`: two agents carrying one object, the cooperation policy's functions.
 """
 
-from . import sim
+from . import coop, sim
 from ._tpik import (
     MAX_DOF,
     Controller,
@@ -32,5 +33,6 @@ __all__ = [
     "Task",
     "TaskState",
     "__version__",
+    "coop",
     "sim",
 ]

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from . import coop as coop  # the native submodule tpik._tpik.coop, re-exported as tpik.coop
 from . import sim as sim  # the native submodule tpik._tpik.sim, re-exported as tpik.sim
 
 Array = npt.NDArray[np.float64]

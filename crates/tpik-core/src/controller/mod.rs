@@ -10,7 +10,7 @@
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
-use nalgebra::{Isometry3, SVector, Vector6};
+use nalgebra::{Isometry3, SMatrix, SVector, Vector6};
 
 use crate::error::{Error, Result, check_pose};
 use crate::hierarchy::{LevelReport, LevelRows, Params, Solver};
@@ -18,6 +18,8 @@ use crate::model::{Kinematics, Model};
 use crate::scalar::Real;
 use crate::tasks::{AnyTask, Context, Task, TaskState};
 use crate::transition::Actions;
+
+mod cooperative;
 
 /// The largest number of tasks a controller holds.
 pub const MAX_TASKS: usize = 32;
@@ -81,6 +83,11 @@ pub struct Controller<
     actuated: [bool; 6],
     solver: Solver<T, N, 16, S>,
     actions: Option<Actions<T, MAX_ACTIONS>>,
+    /// Each level's transition ramp at the last [`prepare`](Self::prepare).
+    ramps: [T; L],
+    /// The object level of the last [`local`](Self::local) solve, which
+    /// [`constrained`](Self::constrained) continues.
+    local_level: Option<usize>,
     output: Output<T, N>,
 }
 
@@ -103,6 +110,8 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             actuated: [true; 6],
             solver: Solver::new(params),
             actions: None,
+            ramps: [T::one(); L],
+            local_level: None,
             output: Output {
                 y: SVector::zeros(),
                 vehicle_reference: Vector6::zeros(),
@@ -156,6 +165,8 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
                 actuated: _,
                 solver: _,
                 actions: _,
+                ramps: _,
+                local_level: _,
                 output: _,
             } = c;
         };
@@ -183,6 +194,8 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             addr_of_mut!((*p).actuated).write([true; 6]);
             Solver::init_at(addr_of_mut!((*p).solver), params);
             addr_of_mut!((*p).actions).write(None);
+            addr_of_mut!((*p).ramps).write([T::one(); L]);
+            addr_of_mut!((*p).local_level).write(None);
             addr_of_mut!((*p).output).write(Output {
                 y: SVector::zeros(),
                 vehicle_reference: Vector6::zeros(),
@@ -325,8 +338,9 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
         self.solver.reports()
     }
 
-    /// One control step: every task updated from `input`, the stack solved.
-    pub fn step(&mut self, input: &Input<'_, T>) -> Result<&Output<T, N>> {
+    /// Every task's rows from `input` (the kinematics updated, the unactuated vehicle
+    /// columns removed) and each level's transition ramp: what a solve reads.
+    fn prepare(&mut self, input: &Input<'_, T>) -> Result<[T; L]> {
         self.kinematics
             .update(&self.model, input.q, &input.vehicle)?;
         check_pose("object", &input.object)?;
@@ -379,13 +393,40 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
                 *r = actions.ramp(l, input.time)?;
             }
         }
+        Ok(ramps)
+    }
+
+    /// One control step: every task updated from `input`, the stack solved.
+    pub fn step(&mut self, input: &Input<'_, T>) -> Result<&Output<T, N>> {
+        self.ramps = self.prepare(input)?;
+        self.local_level = None;
+        let mut order = [0usize; L];
+        for (i, o) in order.iter_mut().enumerate() {
+            *o = i;
+        }
+        self.finish(input.vehicle_velocity, &order[..self.level_count])
+    }
+
+    /// Solves the levels in `order` (indices into the stack) from the rows [`prepare`]
+    /// wrote: `y`, then, with the measured vehicle velocity given, the arm's part again
+    /// with the vehicle's columns moved to the reference side.
+    ///
+    /// [`prepare`]: Self::prepare
+    fn finish(
+        &mut self,
+        vehicle_velocity: Option<Vector6<T>>,
+        order: &[usize],
+    ) -> Result<&Output<T, N>> {
+        let v0 = N - 6;
         let mut y = solve(
             &mut self.solver,
             0,
             &self.levels[..self.level_count],
             &self.rows[..self.level_count],
-            &ramps,
+            &self.ramps,
+            order,
             &self.weights,
+            None,
         )?;
         // their columns are zero, so these are rounding residues (1e-18): make them exact
         for (i, a) in self.actuated.iter().enumerate() {
@@ -398,7 +439,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             vehicle_reference: Vector6::from_fn(|i, _| y[v0 + i]),
             coordinated: false,
         };
-        if let Some(v) = input.vehicle_velocity {
+        if let Some(v) = vehicle_velocity {
             if !v.iter().all(|x| x.finite()) {
                 return Err(Error::NonFinite {
                     level: None,
@@ -427,8 +468,10 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
                 1,
                 &self.levels[..self.level_count],
                 &self.rows[..self.level_count],
-                &ramps,
+                &self.ramps,
+                order,
                 &arm_weights,
+                None,
             )?;
             for i in 0..v0 {
                 output.y[i] = y2[i];
@@ -445,25 +488,36 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
     }
 }
 
-/// Solves the levels (with their transition ramps) and the least-priority level, as the
-/// step's `pass` (0, or 1 for the coordination's second solve: [`Solver::reset_as`]).
+/// Solves the levels in `order` (with their transition ramps) and the least-priority level,
+/// as the step's `pass` (0, or 1 for the coordination's second solve: [`Solver::reset_as`]);
+/// `capture = (k, q)` writes into `q` the projector `Q` the levels before position `k` of
+/// `order` leave.
+#[allow(clippy::too_many_arguments)]
 fn solve<T: Real, const N: usize, const R: usize, const S: usize>(
     solver: &mut Solver<T, N, 16, S>,
     pass: usize,
     levels: &[LevelSpec],
     rows: &[LevelRows<T, N, R>],
     ramps: &[T],
+    order: &[usize],
     weights: &SVector<T, N>,
+    mut capture: Option<(usize, &mut SMatrix<T, N, N>)>,
 ) -> Result<SVector<T, N>> {
     solver.reset_as(pass);
-    for ((spec, rows), ramp) in levels.iter().zip(rows).zip(ramps) {
+    for (k, &l) in order.iter().enumerate() {
+        if let Some((at, q)) = capture.as_mut()
+            && *at == k
+        {
+            **q = solver.projector();
+        }
+        let (spec, rows, ramp) = (&levels[l], &rows[l], ramps[l]);
         if spec.equality {
-            solver.equality_rows(rows, *ramp)?;
-        } else if *ramp == T::one() {
+            solver.equality_rows(rows, ramp)?;
+        } else if ramp == T::one() {
             solver.level_rows(rows)?;
         } else {
             let mut scaled = rows.clone();
-            scaled.scale_activations(*ramp);
+            scaled.scale_activations(ramp);
             solver.level_rows(&scaled)?;
         }
     }
