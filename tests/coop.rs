@@ -456,8 +456,8 @@ fn the_cooperative_solve_holds_the_velocity_as_its_first_constraint() {
     ));
 }
 
-/// The object's twist (world, at its origin) that `y` gives, by finite differences of the
-/// object's pose along `y` (the end-effector's pose times the stack's grasp).
+/// The object's twist (at its origin, on its own axes) that `y` gives, by finite differences
+/// of the object's pose along `y` (the end-effector's pose times the stack's grasp).
 fn object_twist(
     q: &[f64; 7],
     vehicle: &Isometry3<f64>,
@@ -484,5 +484,8 @@ fn object_twist(
     let (p, m) = (pose(h), pose(-h));
     let v = (p.translation.vector - m.translation.vector) / (2.0 * h);
     let w = (p.rotation * m.rotation.inverse()).scaled_axis() / (2.0 * h);
+    // on the object's own axes, as the cooperation exchanges it
+    let r = pose(0.0).rotation.inverse();
+    let (v, w) = (r * v, r * w);
     Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
 }

@@ -193,6 +193,26 @@ pub trait AnyController: Send + Sync {
     fn task_state(&self, i: usize) -> Option<(f64, f64)>;
     /// Each level's diagnostics at the last step.
     fn reports(&self) -> Vec<LevelReport<f64>>;
+    /// A cooperating agent's non-cooperative solve (see [`Controller::local`]); writes its
+    /// `y` (length `n`).
+    #[allow(clippy::too_many_arguments)]
+    fn local(
+        &mut self,
+        q: &[f64],
+        vehicle: Isometry3<f64>,
+        object: Isometry3<f64>,
+        time: f64,
+        object_level: usize,
+        y: &mut [f64],
+    ) -> Result<crate::coop::Local<f64>, AnyError>;
+    /// Its cooperative solve, `velocity` the highest-priority constraint (see
+    /// [`Controller::constrained`]); writes `y` (length `n`).
+    fn constrained(
+        &mut self,
+        velocity: &Vector6<f64>,
+        vehicle_velocity: Option<[f64; 6]>,
+        y: &mut [f64],
+    ) -> Result<StepInfo, AnyError>;
 }
 
 struct TypedController<const N: usize> {
@@ -253,6 +273,61 @@ impl<const N: usize> AnyController for TypedController<N> {
     fn reports(&self) -> Vec<LevelReport<f64>> {
         self.controller.reports().to_vec()
     }
+
+    fn local(
+        &mut self,
+        q: &[f64],
+        vehicle: Isometry3<f64>,
+        object: Isometry3<f64>,
+        time: f64,
+        object_level: usize,
+        y: &mut [f64],
+    ) -> Result<crate::coop::Local<f64>, AnyError> {
+        check_y::<N>(y)?;
+        let local = self.controller.local(
+            &Input {
+                q,
+                vehicle,
+                object,
+                vehicle_velocity: None,
+                time,
+            },
+            object_level,
+        )?;
+        y.copy_from_slice(self.controller.output().y.as_slice());
+        Ok(local)
+    }
+
+    fn constrained(
+        &mut self,
+        velocity: &Vector6<f64>,
+        vehicle_velocity: Option<[f64; 6]>,
+        y: &mut [f64],
+    ) -> Result<StepInfo, AnyError> {
+        check_y::<N>(y)?;
+        let out = self.controller.constrained(
+            velocity,
+            vehicle_velocity.map(|v| Vector6::from_column_slice(&v)),
+        )?;
+        y.copy_from_slice(out.y.as_slice());
+        let mut vehicle_reference = [0.0; 6];
+        vehicle_reference.copy_from_slice(out.vehicle_reference.as_slice());
+        Ok(StepInfo {
+            vehicle_reference,
+            coordinated: out.coordinated,
+        })
+    }
+}
+
+fn check_y<const N: usize>(y: &[f64]) -> Result<(), AnyError> {
+    if y.len() != N {
+        return Err(AnyError::Length {
+            what: "y",
+            expected: N,
+            got: y.len(),
+        });
+    }
+    Ok(())
 }
 
 struct TypedRobot<const N: usize> {

@@ -6,6 +6,7 @@
 //!   added mass);
 //! - [`plant`]: the physical system, one step of every force and of rapier;
 //! - [`thrusters`]: the vehicle's thrusters, their allocation, saturation and lag;
+//! - [`cooperative`]: two I-AUVs carrying one object over a slow, lossy acoustic link;
 //! - [`log`]: MCAP logs with Foxglove's schemas;
 //! - [`campaign`]: many runs (seeds × swept fields) on every core, one row each;
 //! - `remote` (feature `hil`): hardware in the loop, the controller in a `tpik-rt` process.
@@ -16,6 +17,7 @@ pub use tpik_core as core;
 
 pub mod campaign;
 pub mod convert;
+pub mod cooperative;
 pub mod dcl;
 pub mod error;
 pub mod log;

@@ -25,6 +25,11 @@ impl Noise {
         (-2.0 * u.ln()).sqrt() * (core::f64::consts::TAU * v).cos()
     }
 
+    /// A uniform sample in `[0, 1)`.
+    pub fn uniform(&mut self) -> f64 {
+        self.rng.random_range(0.0..1.0)
+    }
+
     /// A normal sample of standard deviation `sigma`.
     pub fn gaussian(&mut self, sigma: f64) -> f64 {
         if sigma == 0.0 {

@@ -71,6 +71,134 @@ pub struct Payload {
     pub start_relative: Isometry3<f64>,
 }
 
+impl Payload {
+    /// The water's forces and the weight on the payload (a free rigid body: rapier's own
+    /// velocities are current).
+    pub(crate) fn forces(
+        &self,
+        physics: &mut PhysicsWorld,
+        water: &Water,
+        water_velocity: &Vector3<f64>,
+        time: f64,
+    ) -> Result<(), SimError> {
+        let hydro = &self.hydro;
+        let Some(rb) = physics.bodies.get_mut(self.handle) else {
+            return Ok(());
+        };
+        let pose = convert::pose(rb.position());
+        let cob = pose * nalgebra::Point3::from(hydro.centre_of_buoyancy);
+        let com = convert::vector(rb.center_of_mass());
+        let w = convert::vector(rb.angvel());
+        let v = convert::vector(rb.linvel()) + w.cross(&(cob.coords - com));
+        let r = pose.rotation;
+        let vr = r.inverse() * (v - *water_velocity);
+        let wr = r.inverse() * w;
+        let tau = hydro.drag(&nalgebra::Vector6::new(vr.x, vr.y, vr.z, wr.x, wr.y, wr.z));
+        let force = r * Vector3::new(tau[0], tau[1], tau[2]);
+        let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
+        if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
+            return Err(SimError::Diverged {
+                time,
+                what: format!(
+                    "water's force on the payload (its velocity relative to the water is {:.3e} m/s)",
+                    vr.norm()
+                ),
+            });
+        }
+        let buoyancy = Vector3::new(0.0, 0.0, water.density * hydro.volume * water.gravity);
+        let weight = Vector3::new(0.0, 0.0, -self.mass * water.gravity);
+        rb.reset_forces(false);
+        rb.reset_torques(false);
+        rb.add_force_at_point(
+            convert::to_vector(&(force + buoyancy)),
+            convert::to_vector(&cob.coords),
+            false,
+        );
+        rb.add_force(convert::to_vector(&weight), false);
+        rb.add_torque(convert::to_vector(&torque), false);
+        Ok(())
+    }
+
+    /// Its pose (world).
+    pub fn pose(&self, physics: &PhysicsWorld) -> Option<Isometry3<f64>> {
+        physics
+            .bodies
+            .get(self.handle)
+            .map(|rb| convert::pose(rb.position()))
+    }
+
+    /// The part `share` of its inertia a vehicle at `vehicle` carries rigidly, on each axis
+    /// of the vehicle frame (about its origin).
+    pub fn inertia_on(
+        &self,
+        physics: &PhysicsWorld,
+        vehicle: &Isometry3<f64>,
+        share: f64,
+    ) -> nalgebra::Vector6<f64> {
+        let mut m = nalgebra::Vector6::zeros();
+        let Some(pose) = self.pose(physics) else {
+            return m;
+        };
+        let rel = vehicle.inverse() * pose;
+        let r = rel.rotation.to_rotation_matrix();
+        let inertia = r.matrix() * self.moved_inertia * r.matrix().transpose();
+        let c = rel.translation.vector;
+        for i in 0..3 {
+            m[i] = share * self.moved_mass;
+            m[3 + i] =
+                share * (inertia[(i, i)] + self.moved_mass * (c.norm_squared() - c[i] * c[i]));
+        }
+        m
+    }
+
+    /// The wrench each joint put on the payload over the last step, force then moment about
+    /// the payload's centre (both joints hold it there), world frame (N, N m): rapier's
+    /// constraint impulses of the step divided by its length.
+    pub fn joint_wrenches(&self, physics: &PhysicsWorld) -> Option<[Vector6<f64>; 2]> {
+        let rotation = self.pose(physics)?.rotation;
+        let dt = physics.integration_parameters.dt;
+        let mut out = [Vector6::zeros(); 2];
+        for (k, w) in out.iter_mut().enumerate() {
+            let joint = physics.impulse_joints.get(self.joints[k])?;
+            // the impulses act along the joint's first frame (the link's, which holds the
+            // payload's frame), positive on the link and negative on the payload
+            let i = joint.impulses;
+            let f = rotation * Vector3::new(-i[0], -i[1], -i[2]) / dt;
+            let m = rotation * Vector3::new(-i[3], -i[4], -i[5]) / dt;
+            *w = Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z);
+        }
+        Some(out)
+    }
+
+    /// The internal wrench the holders exert on the payload over the last step: half the
+    /// difference of the two joints' wrenches (what they squeeze or twist it with, which
+    /// moves nothing), its force and moment magnitudes (N, N m).
+    pub fn internal_wrench(&self, physics: &PhysicsWorld) -> Option<(f64, f64)> {
+        let [a, b] = self.joint_wrenches(physics)?;
+        let d = (a - b) / 2.0;
+        Some((d.fixed_rows::<3>(0).norm(), d.fixed_rows::<3>(3).norm()))
+    }
+
+    /// `Err(Diverged)` if its state is not finite.
+    pub(crate) fn check(&self, physics: &PhysicsWorld, time: f64) -> Result<(), SimError> {
+        if let Some(rb) = physics.bodies.get(self.handle) {
+            let p = convert::pose(rb.position());
+            let v = convert::vector(rb.linvel());
+            let w = convert::vector(rb.angvel());
+            if !(p.translation.vector.iter().all(|x| x.is_finite())
+                && p.rotation.coords.iter().all(|x| x.is_finite())
+                && v.iter().chain(w.iter()).all(|x| x.is_finite()))
+            {
+                return Err(SimError::Diverged {
+                    time,
+                    what: "the payload's pose or velocity".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// How far a pose drifted from another: (distance m, angle rad).
 pub fn drift(a: &Isometry3<f64>, b: &Isometry3<f64>) -> (f64, f64) {
     let d = a.inverse() * b;
@@ -176,25 +304,7 @@ impl PlantBuilder {
 
     /// The plant.
     pub fn build(self) -> Result<Plant, SimError> {
-        let dt = self.dt;
-        if !(dt.is_finite() && dt > 0.0 && dt <= 0.01) {
-            return Err(SimError::Invalid {
-                what: "physics step".into(),
-                message: format!("{dt} s: must be in (0, 0.01]"),
-            });
-        }
-        let mut physics = PhysicsWorld::new();
-        physics.gravity = rapier3d_f64::math::Vector::ZERO;
-        physics.integration_parameters.dt = dt;
-        // the multibody's joints are exact (reduced coordinates); the solver's iterations
-        // only serve contacts, joint limits and impulse joints (a payload's): one by default
-        if !(1..=64).contains(&self.solver_iterations) {
-            return Err(SimError::Invalid {
-                what: "solver iterations".into(),
-                message: format!("{}: must be in 1..=64", self.solver_iterations),
-            });
-        }
-        physics.integration_parameters.num_solver_iterations = self.solver_iterations;
+        let mut physics = world(self.dt, self.solver_iterations)?;
         let q = match self.q {
             Some(q) => q,
             None => vec![0.0; tpik_core::model::urdf::actuated_joints_of(&self.urdf, &self.file)?],
@@ -237,7 +347,18 @@ impl PlantBuilder {
             );
         }
         let payload = match &self.payload {
-            Some(p) => Some(attach(p, &robot, &mut physics, &self.water)?),
+            Some(p) => {
+                let holders = [
+                    holder(&robot, &p.held_by[0])?,
+                    holder(&robot, &p.held_by[1])?,
+                ];
+                Some(attach(
+                    p,
+                    [(&robot, holders[0]), (&robot, holders[1])],
+                    &mut physics,
+                    &self.water,
+                )?)
+            }
             None => None,
         };
         let torques = vec![0.0; robot.dof()];
@@ -255,10 +376,60 @@ impl PlantBuilder {
     }
 }
 
-/// The payload's body, placed where `held_by[0]` holds it, fixed to both holding links.
-fn attach(
+/// An empty rapier world without gravity (the water's forces include the weight), stepping
+/// by `dt` with `solver_iterations`.
+pub(crate) fn world(dt: f64, solver_iterations: usize) -> Result<PhysicsWorld, SimError> {
+    if !(dt.is_finite() && dt > 0.0 && dt <= 0.01) {
+        return Err(SimError::Invalid {
+            what: "physics step".into(),
+            message: format!("{dt} s: must be in (0, 0.01]"),
+        });
+    }
+    let mut physics = PhysicsWorld::new();
+    physics.gravity = rapier3d_f64::math::Vector::ZERO;
+    physics.integration_parameters.dt = dt;
+    // the multibody's joints are exact (reduced coordinates); the solver's iterations
+    // only serve contacts, joint limits and impulse joints (a payload's): one by default
+    if !(1..=64).contains(&solver_iterations) {
+        return Err(SimError::Invalid {
+            what: "solver iterations".into(),
+            message: format!("{}: must be in 1..=64", solver_iterations),
+        });
+    }
+    physics.integration_parameters.num_solver_iterations = solver_iterations;
+    Ok(physics)
+}
+
+/// The body of `robot` holding a payload at its link `name`, and the link's pose on it.
+pub(crate) fn holder(robot: &Multibody, name: &str) -> Result<(usize, Isometry3<f64>), SimError> {
+    let bad = |message: String| SimError::Invalid {
+        what: "payload".into(),
+        message,
+    };
+    let found = robot
+        .bodies
+        .iter()
+        .enumerate()
+        .find_map(|(b, body)| {
+            body.frames
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, off)| (b, *off))
+        })
+        .ok_or_else(|| bad(format!("held by \"{name}\": no such link in the model")))?;
+    if found.0 == 0 {
+        return Err(bad(format!(
+            "held by \"{name}\": a link of the vehicle's own body (a hand must hold it)"
+        )));
+    }
+    Ok(found)
+}
+
+/// The payload's body, placed where the first holder holds it, fixed to both holding links
+/// (each a robot's body and the link's pose on it: one robot's two hands, or two robots').
+pub(crate) fn attach(
     p: &PayloadConfig,
-    robot: &Multibody,
+    holders: [(&Multibody, (usize, Isometry3<f64>)); 2],
     physics: &mut PhysicsWorld,
     water: &Water,
 ) -> Result<Payload, SimError> {
@@ -274,25 +445,6 @@ fn attach(
             p.size.as_slice(),
             p.mass_in_water
         )));
-    }
-    let mut holders = [(0usize, Isometry3::identity()); 2];
-    for (k, name) in p.held_by.iter().enumerate() {
-        holders[k] = robot
-            .bodies
-            .iter()
-            .enumerate()
-            .find_map(|(b, body)| {
-                body.frames
-                    .iter()
-                    .find(|(n, _)| n == name)
-                    .map(|(_, off)| (b, *off))
-            })
-            .ok_or_else(|| bad(format!("held by \"{name}\": no such link in the model")))?;
-        if holders[k].0 == 0 {
-            return Err(bad(format!(
-                "held by \"{name}\": a link of the vehicle's own body (a hand must hold it)"
-            )));
-        }
     }
     let shape = Shape::Box { size: p.size };
     let hydro = Hydrodynamics::from_shapes(
@@ -317,7 +469,10 @@ fn attach(
             hydro.added_mass[5],
         ));
     // where the first hand holds it, and where the second one is on it at the start
-    let frame = |k: usize| robot.pose(physics, holders[k].0) * holders[k].1;
+    let frame = |k: usize| {
+        let (robot, (body, offset)) = holders[k];
+        robot.pose(physics, body) * offset
+    };
     let (a, b) = (frame(0), frame(1));
     let pose = a * p.grasp.inverse();
     let grasps = [p.grasp, pose.inverse() * b];
@@ -347,7 +502,7 @@ fn attach(
     );
     let mut joints = [ImpulseJointHandle::invalid(); 2];
     for k in 0..2 {
-        let (body, _) = holders[k];
+        let (robot, (body, _)) = holders[k];
         let link = robot.pose(physics, body);
         // the joint's frame is the payload's: in the link's frame where the payload is now
         let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
@@ -367,11 +522,178 @@ fn attach(
         moved_inertia,
         hydro,
         held_by: p.held_by.clone(),
-        bodies: [holders[0].0, holders[1].0],
+        bodies: [holders[0].1.0, holders[1].1.0],
         grasps,
         joints,
         start_relative: a.inverse() * b,
     })
+}
+
+/// The water's forces (drag on the velocity relative to the current, buoyancy, weight) on
+/// every body of `robot`, its thrusts and joint torques, and last the added mass rapier's
+/// scalar masses leave out: what one physics step applies to a robot. `at` is (dt, time).
+pub(crate) fn robot_forces(
+    physics: &mut PhysicsWorld,
+    robot: &mut Multibody,
+    thrusters: &mut Thrusters,
+    torques: &[f64],
+    water: &Water,
+    water_velocity: &Vector3<f64>,
+    at: (f64, f64),
+) -> Result<(), SimError> {
+    let (dt, time) = at;
+    let rho = water.density;
+    let g = water.gravity;
+    for b in 0..robot.bodies.len() {
+        let pose = robot.pose(physics, b);
+        let body = &robot.bodies[b];
+        let cob = pose * nalgebra::Point3::from(body.hydro.centre_of_buoyancy);
+        let cog = pose * nalgebra::Point3::from(body.com);
+        let (v, w) = robot.point_velocity(physics, b, &cob.coords)?;
+        let r = pose.rotation;
+        let vr = r.inverse() * (v - *water_velocity);
+        let wr = r.inverse() * w;
+        let nu = nalgebra::Vector6::new(vr.x, vr.y, vr.z, wr.x, wr.y, wr.z);
+        let tau = body.hydro.drag(&nu);
+        let force = r * Vector3::new(tau[0], tau[1], tau[2]);
+        let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
+        if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
+            return Err(SimError::Diverged {
+                time,
+                what: format!(
+                    "water's force on body \"{}\" (its velocity relative to the water is {:.3e} m/s)",
+                    body.name,
+                    vr.norm()
+                ),
+            });
+        }
+        let buoyancy = Vector3::new(0.0, 0.0, rho * body.hydro.volume * g);
+        let weight = Vector3::new(0.0, 0.0, -body.mass * g);
+        let Some(rb) = physics.bodies.get_mut(body.handle) else {
+            continue;
+        };
+        rb.reset_forces(false);
+        rb.reset_torques(false);
+        rb.add_force_at_point(
+            convert::to_vector(&(force + buoyancy)),
+            convert::to_vector(&cob.coords),
+            false,
+        );
+        rb.add_force_at_point(
+            convert::to_vector(&weight),
+            convert::to_vector(&cog.coords),
+            false,
+        );
+        rb.add_torque(convert::to_vector(&torque), false);
+    }
+    // thrusters, on the vehicle
+    let vehicle = robot.pose(physics, 0);
+    thrusters.step(dt);
+    if let Some(rb) = physics.bodies.get_mut(robot.bodies[0].handle) {
+        for (p, f) in thrusters.forces() {
+            rb.add_force_at_point(
+                convert::to_vector(&(vehicle.rotation * f)),
+                convert::to_vector(&(vehicle * nalgebra::Point3::from(p)).coords),
+                false,
+            );
+        }
+    }
+    // joint actuators: equal and opposite on the two bodies
+    for (j, &t) in robot.joints.iter().zip(torques) {
+        if t == 0.0 {
+            continue;
+        }
+        let child = robot.pose(physics, j.child);
+        let axis = child.rotation * j.axis;
+        let at = child.translation.vector;
+        let (hc, hp) = (robot.bodies[j.child].handle, robot.bodies[j.parent].handle);
+        match j.kind {
+            JointKind::Revolute => {
+                if let Some(rb) = physics.bodies.get_mut(hc) {
+                    rb.add_torque(convert::to_vector(&(axis * t)), false);
+                }
+                if let Some(rb) = physics.bodies.get_mut(hp) {
+                    rb.add_torque(convert::to_vector(&(-axis * t)), false);
+                }
+            }
+            JointKind::Prismatic => {
+                if let Some(rb) = physics.bodies.get_mut(hc) {
+                    rb.add_force_at_point(
+                        convert::to_vector(&(axis * t)),
+                        convert::to_vector(&at),
+                        false,
+                    );
+                }
+                if let Some(rb) = physics.bodies.get_mut(hp) {
+                    rb.add_force_at_point(
+                        convert::to_vector(&(-axis * t)),
+                        convert::to_vector(&at),
+                        false,
+                    );
+                }
+            }
+        }
+    }
+    // last: the added mass rapier's scalar masses leave out, from every force above
+    robot.apply_added_mass_remainder(physics)?;
+    Ok(())
+}
+
+/// `Err(Diverged)` naming the first body of `robot` whose state is not finite.
+pub(crate) fn check_robot(
+    physics: &PhysicsWorld,
+    robot: &Multibody,
+    time: f64,
+) -> Result<(), SimError> {
+    let v = robot.generalized_velocity(physics)?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        let what = if i < 6 {
+            "vehicle's velocity".to_string()
+        } else {
+            robot
+                .joints
+                .iter()
+                .find(|j| j.dof == i)
+                .map_or(format!("generalized velocity {i}"), |j| {
+                    format!("velocity of joint \"{}\"", j.name)
+                })
+        };
+        return Err(SimError::Diverged { time, what });
+    }
+    for (b, body) in robot.bodies.iter().enumerate() {
+        let p = robot.pose(physics, b);
+        if !(p.translation.vector.iter().all(|x| x.is_finite())
+            && p.rotation.coords.iter().all(|x| x.is_finite()))
+        {
+            return Err(SimError::Diverged {
+                time,
+                what: format!("pose of body \"{}\"", body.name),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// `out` ← each of `torques` clamped to its joint's effort limit (a NaN or infinite one: 0).
+pub(crate) fn clamp_torques(
+    robot: &Multibody,
+    torques: &[f64],
+    out: &mut [f64],
+) -> Result<(), SimError> {
+    if torques.len() != out.len() {
+        return Err(SimError::Invalid {
+            what: "joint torques".into(),
+            message: format!("{} given, the arm has {} joints", torques.len(), out.len()),
+        });
+    }
+    for ((t, j), v) in out.iter_mut().zip(&robot.joints).zip(torques) {
+        *t = if v.is_finite() {
+            v.clamp(-j.effort, j.effort)
+        } else {
+            0.0
+        };
+    }
+    Ok(())
 }
 
 impl Plant {
@@ -417,24 +739,7 @@ impl Plant {
     /// Sets each joint actuator's torque (N m, or force for prismatic joints), clamped to its
     /// effort limit; held until the next call.
     pub fn set_joint_torques(&mut self, torques: &[f64]) -> Result<(), SimError> {
-        if torques.len() != self.torques.len() {
-            return Err(SimError::Invalid {
-                what: "joint torques".into(),
-                message: format!(
-                    "{} given, the arm has {} joints",
-                    torques.len(),
-                    self.torques.len()
-                ),
-            });
-        }
-        for ((t, j), v) in self.torques.iter_mut().zip(&self.robot.joints).zip(torques) {
-            *t = if v.is_finite() {
-                v.clamp(-j.effort, j.effort)
-            } else {
-                0.0
-            };
-        }
-        Ok(())
+        clamp_torques(&self.robot, torques, &mut self.torques)
     }
 
     /// The joint torques applied (after clamping).
@@ -445,187 +750,39 @@ impl Plant {
     /// One physics step: every force, then rapier.
     pub fn step(&mut self) -> Result<(), SimError> {
         let dt = self.dt();
-        let rho = self.water.density;
-        let g = self.water.gravity;
+        let time = self.time();
         let water_velocity = self.current.velocity();
-        for b in 0..self.robot.bodies.len() {
-            let pose = self.robot.pose(&self.physics, b);
-            let body = &self.robot.bodies[b];
-            let cob = pose * nalgebra::Point3::from(body.hydro.centre_of_buoyancy);
-            let cog = pose * nalgebra::Point3::from(body.com);
-            let (v, w) = self.robot.point_velocity(&self.physics, b, &cob.coords)?;
-            let r = pose.rotation;
-            let vr = r.inverse() * (v - water_velocity);
-            let wr = r.inverse() * w;
-            let nu = nalgebra::Vector6::new(vr.x, vr.y, vr.z, wr.x, wr.y, wr.z);
-            let tau = body.hydro.drag(&nu);
-            let force = r * Vector3::new(tau[0], tau[1], tau[2]);
-            let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
-            if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
-                return Err(SimError::Diverged {
-                    time: self.time(),
-                    what: format!(
-                        "water's force on body \"{}\" (its velocity relative to the water is {:.3e} m/s)",
-                        body.name,
-                        vr.norm()
-                    ),
-                });
-            }
-            let buoyancy = Vector3::new(0.0, 0.0, rho * body.hydro.volume * g);
-            let weight = Vector3::new(0.0, 0.0, -body.mass * g);
-            let Some(rb) = self.physics.bodies.get_mut(body.handle) else {
-                continue;
-            };
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-            rb.add_force_at_point(
-                convert::to_vector(&(force + buoyancy)),
-                convert::to_vector(&cob.coords),
-                false,
-            );
-            rb.add_force_at_point(
-                convert::to_vector(&weight),
-                convert::to_vector(&cog.coords),
-                false,
-            );
-            rb.add_torque(convert::to_vector(&torque), false);
-        }
+        robot_forces(
+            &mut self.physics,
+            &mut self.robot,
+            &mut self.thrusters,
+            &self.torques,
+            &self.water,
+            &water_velocity,
+            (dt, time),
+        )?;
         if let Some(p) = &self.payload {
-            let (handle, hydro, mass) = (p.handle, p.hydro, p.mass);
-            self.payload_forces(handle, &hydro, mass, water_velocity)?;
+            p.forces(&mut self.physics, &self.water, &water_velocity, time)?;
         }
-        // thrusters, on the vehicle
-        let vehicle = self.robot.pose(&self.physics, 0);
-        self.thrusters.step(dt);
-        if let Some(rb) = self.physics.bodies.get_mut(self.robot.bodies[0].handle) {
-            for (p, f) in self.thrusters.forces() {
-                rb.add_force_at_point(
-                    convert::to_vector(&(vehicle.rotation * f)),
-                    convert::to_vector(&(vehicle * nalgebra::Point3::from(p)).coords),
-                    false,
-                );
-            }
-        }
-        // joint actuators: equal and opposite on the two bodies
-        for (j, &t) in self.robot.joints.iter().zip(&self.torques) {
-            if t == 0.0 {
-                continue;
-            }
-            let child = self.robot.pose(&self.physics, j.child);
-            let axis = child.rotation * j.axis;
-            let at = child.translation.vector;
-            let (hc, hp) = (
-                self.robot.bodies[j.child].handle,
-                self.robot.bodies[j.parent].handle,
-            );
-            match j.kind {
-                JointKind::Revolute => {
-                    if let Some(rb) = self.physics.bodies.get_mut(hc) {
-                        rb.add_torque(convert::to_vector(&(axis * t)), false);
-                    }
-                    if let Some(rb) = self.physics.bodies.get_mut(hp) {
-                        rb.add_torque(convert::to_vector(&(-axis * t)), false);
-                    }
-                }
-                JointKind::Prismatic => {
-                    if let Some(rb) = self.physics.bodies.get_mut(hc) {
-                        rb.add_force_at_point(
-                            convert::to_vector(&(axis * t)),
-                            convert::to_vector(&at),
-                            false,
-                        );
-                    }
-                    if let Some(rb) = self.physics.bodies.get_mut(hp) {
-                        rb.add_force_at_point(
-                            convert::to_vector(&(-axis * t)),
-                            convert::to_vector(&at),
-                            false,
-                        );
-                    }
-                }
-            }
-        }
-        // last: the added mass rapier's scalar masses leave out, from every force above
-        self.robot.apply_added_mass_remainder(&mut self.physics)?;
         self.physics.step();
         self.current.step(dt);
         self.steps += 1;
         self.check()
     }
 
-    /// The water's forces and the weight on the payload (a free rigid body: rapier's own
-    /// velocities are current).
-    fn payload_forces(
-        &mut self,
-        handle: RigidBodyHandle,
-        hydro: &Hydrodynamics,
-        mass: f64,
-        water_velocity: Vector3<f64>,
-    ) -> Result<(), SimError> {
-        let rho = self.water.density;
-        let g = self.water.gravity;
-        let Some(rb) = self.physics.bodies.get_mut(handle) else {
-            return Ok(());
-        };
-        let pose = convert::pose(rb.position());
-        let cob = pose * nalgebra::Point3::from(hydro.centre_of_buoyancy);
-        let com = convert::vector(rb.center_of_mass());
-        let w = convert::vector(rb.angvel());
-        let v = convert::vector(rb.linvel()) + w.cross(&(cob.coords - com));
-        let r = pose.rotation;
-        let vr = r.inverse() * (v - water_velocity);
-        let wr = r.inverse() * w;
-        let tau = hydro.drag(&nalgebra::Vector6::new(vr.x, vr.y, vr.z, wr.x, wr.y, wr.z));
-        let force = r * Vector3::new(tau[0], tau[1], tau[2]);
-        let torque = r * Vector3::new(tau[3], tau[4], tau[5]);
-        if !(force.iter().chain(torque.iter()).all(|v| v.is_finite())) {
-            return Err(SimError::Diverged {
-                time: self.time(),
-                what: format!(
-                    "water's force on the payload (its velocity relative to the water is {:.3e} m/s)",
-                    vr.norm()
-                ),
-            });
-        }
-        let buoyancy = Vector3::new(0.0, 0.0, rho * hydro.volume * g);
-        let weight = Vector3::new(0.0, 0.0, -mass * g);
-        rb.reset_forces(false);
-        rb.reset_torques(false);
-        rb.add_force_at_point(
-            convert::to_vector(&(force + buoyancy)),
-            convert::to_vector(&cob.coords),
-            false,
-        );
-        rb.add_force(convert::to_vector(&weight), false);
-        rb.add_torque(convert::to_vector(&torque), false);
-        Ok(())
-    }
-
     /// The inertia the thrusters move on each axis of the vehicle frame (about its origin):
     /// the robot's ([`Multibody::vehicle_inertia`]) and the payload's, carried rigidly.
     pub fn vehicle_inertia(&self) -> nalgebra::Vector6<f64> {
         let mut m = self.robot.vehicle_inertia(&self.physics);
-        if let (Some(p), Some(pose)) = (&self.payload, self.payload_pose()) {
-            let vehicle = self.robot.pose(&self.physics, 0);
-            let rel = vehicle.inverse() * pose;
-            let r = rel.rotation.to_rotation_matrix();
-            let inertia = r.matrix() * p.moved_inertia * r.matrix().transpose();
-            let c = rel.translation.vector;
-            for i in 0..3 {
-                m[i] += p.moved_mass;
-                m[3 + i] += inertia[(i, i)] + p.moved_mass * (c.norm_squared() - c[i] * c[i]);
-            }
+        if let Some(p) = &self.payload {
+            m += p.inertia_on(&self.physics, &self.robot.pose(&self.physics, 0), 1.0);
         }
         m
     }
 
     /// The payload's pose (world), if there is one.
     pub fn payload_pose(&self) -> Option<Isometry3<f64>> {
-        let p = self.payload.as_ref()?;
-        self.physics
-            .bodies
-            .get(p.handle)
-            .map(|rb| convert::pose(rb.position()))
+        self.payload.as_ref()?.pose(&self.physics)
     }
 
     /// The world pose of each frame holding the payload.
@@ -661,84 +818,23 @@ impl Plant {
         Some(worst)
     }
 
-    /// The wrench each payload joint put on the payload over the last step, force then
-    /// moment about the payload's centre (both joints hold it there), world frame (N, N m):
-    /// rapier's constraint impulses of the step divided by its length. `None` without a
-    /// payload.
+    /// The wrench each payload joint put on the payload over the last step
+    /// ([`Payload::joint_wrenches`]); `None` without a payload.
     pub fn payload_joint_wrenches(&self) -> Option<[Vector6<f64>; 2]> {
-        let p = self.payload.as_ref()?;
-        let rotation = self.payload_pose()?.rotation;
-        let dt = self.dt();
-        let mut out = [Vector6::zeros(); 2];
-        for (k, w) in out.iter_mut().enumerate() {
-            let joint = self.physics.impulse_joints.get(p.joints[k])?;
-            // the impulses act along the joint's first frame (the link's, which holds the
-            // payload's frame), positive on the link and negative on the payload
-            let i = joint.impulses;
-            let f = rotation * Vector3::new(-i[0], -i[1], -i[2]) / dt;
-            let m = rotation * Vector3::new(-i[3], -i[4], -i[5]) / dt;
-            *w = Vector6::new(f.x, f.y, f.z, m.x, m.y, m.z);
-        }
-        Some(out)
+        self.payload.as_ref()?.joint_wrenches(&self.physics)
     }
 
-    /// The internal wrench the hands exert on the payload over the last step: half the
-    /// difference of the two joints' wrenches (what they squeeze or twist it with, which
-    /// moves nothing), its force and moment magnitudes (N, N m); `None` without a payload.
+    /// The internal wrench the hands exert on the payload over the last step
+    /// ([`Payload::internal_wrench`]); `None` without a payload.
     pub fn payload_internal_wrench(&self) -> Option<(f64, f64)> {
-        let [a, b] = self.payload_joint_wrenches()?;
-        let d = (a - b) / 2.0;
-        Some((d.fixed_rows::<3>(0).norm(), d.fixed_rows::<3>(3).norm()))
+        self.payload.as_ref()?.internal_wrench(&self.physics)
     }
 
     /// `Err(Diverged)` naming the first body whose state is not finite.
     fn check(&self) -> Result<(), SimError> {
-        let v = self.robot.generalized_velocity(&self.physics)?;
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            let what = if i < 6 {
-                "vehicle's velocity".to_string()
-            } else {
-                self.robot
-                    .joints
-                    .iter()
-                    .find(|j| j.dof == i)
-                    .map_or(format!("generalized velocity {i}"), |j| {
-                        format!("velocity of joint \"{}\"", j.name)
-                    })
-            };
-            return Err(SimError::Diverged {
-                time: self.time(),
-                what,
-            });
-        }
-        for (b, body) in self.robot.bodies.iter().enumerate() {
-            let p = self.robot.pose(&self.physics, b);
-            if !(p.translation.vector.iter().all(|x| x.is_finite())
-                && p.rotation.coords.iter().all(|x| x.is_finite()))
-            {
-                return Err(SimError::Diverged {
-                    time: self.time(),
-                    what: format!("pose of body \"{}\"", body.name),
-                });
-            }
-        }
-        if let Some(rb) = self
-            .payload
-            .as_ref()
-            .and_then(|p| self.physics.bodies.get(p.handle))
-        {
-            let p = convert::pose(rb.position());
-            let v = convert::vector(rb.linvel());
-            let w = convert::vector(rb.angvel());
-            if !(p.translation.vector.iter().all(|x| x.is_finite())
-                && p.rotation.coords.iter().all(|x| x.is_finite())
-                && v.iter().chain(w.iter()).all(|x| x.is_finite()))
-            {
-                return Err(SimError::Diverged {
-                    time: self.time(),
-                    what: "the payload's pose or velocity".into(),
-                });
-            }
+        check_robot(&self.physics, &self.robot, self.time())?;
+        if let Some(p) = &self.payload {
+            p.check(&self.physics, self.time())?;
         }
         Ok(())
     }

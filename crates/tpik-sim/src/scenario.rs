@@ -251,6 +251,91 @@ pub struct DclSpec {
     pub joints: JointGains,
 }
 
+/// The acoustic link between two cooperating agents.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkSpec {
+    /// Messages per second, each way.
+    pub rate: f64,
+    /// Mean delay from send to arrival (s).
+    pub latency: f64,
+    /// The delay's standard deviation (s; the delay is never below zero).
+    pub jitter: f64,
+    /// The probability that a message is lost.
+    pub drop: f64,
+    /// From this time on (s) nothing gets through: a peer gone silent.
+    pub silent_after: Option<f64>,
+}
+
+impl Default for LinkSpec {
+    /// 10 Hz, 0.2 s, 0.05 s of jitter, 10 % lost.
+    fn default() -> Self {
+        Self {
+            rate: 10.0,
+            latency: 0.2,
+            jitter: 0.05,
+            drop: 0.1,
+            silent_after: None,
+        }
+    }
+}
+
+/// The cooperation policy's parameters (tpik-core's `coop::Policy`).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolicySpec {
+    /// `μ₀` of the weights.
+    pub mu0: f64,
+    /// The bell's height of `C^#`'s regularization.
+    pub lambda: f64,
+    /// Its support.
+    pub threshold: f64,
+    /// A peer message older than this makes the agent hold (s).
+    pub stale_after: f64,
+    /// The hold's ramp (s).
+    pub hold_time: f64,
+    /// The cooperative velocity's first-order filter (s).
+    pub smoothing: f64,
+}
+
+impl Default for PolicySpec {
+    fn default() -> Self {
+        Self {
+            mu0: 0.01,
+            lambda: 1e-4,
+            threshold: 1e-2,
+            stale_after: 2.0,
+            hold_time: 2.0,
+            smoothing: 0.3,
+        }
+    }
+}
+
+/// A second agent, its own copy of the model with its own stack, thrusters, sensors and
+/// dynamic control, holding the payload with it (`[payload].held_by[1]` is its link).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CooperationSpec {
+    /// Where the second agent starts.
+    pub start: Start,
+    /// Whether the agents coordinate (the policy); `false`: each tracks the object's
+    /// desired velocity alone (the control experiment).
+    #[serde(default = "yes")]
+    pub coordinated: bool,
+    /// The stack's level of the object's velocity (its name).
+    pub object_level: String,
+    /// Changes to the second agent's copy of the stack, by dotted path (a different
+    /// vehicle: `"velocity_limits.vehicle_linear" = 0.08`).
+    #[serde(default)]
+    pub stack_overrides: toml::Table,
+    /// The link.
+    #[serde(default)]
+    pub link: LinkSpec,
+    /// The policy.
+    #[serde(default)]
+    pub policy: PolicySpec,
+}
+
 /// A scenario, as read.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -282,6 +367,10 @@ pub struct Scenario {
     /// The payload both hands hold, if any.
     #[serde(default)]
     pub payload: Option<PayloadSpec>,
+    /// A second agent carrying the payload with the first (the payload's `held_by` then
+    /// names one link of each).
+    #[serde(default)]
+    pub cooperation: Option<CooperationSpec>,
     /// Success.
     pub goal: GoalSpec,
     /// Water and gravity.
@@ -354,10 +443,23 @@ const BUILTIN: &[(&str, &str)] = &[
         "config/trident_dual.toml",
         include_str!("../../../config/trident_dual.toml"),
     ),
+    (
+        "scenarios/cooperative_transport.toml",
+        include_str!("../../../scenarios/cooperative_transport.toml"),
+    ),
+    (
+        "config/trident_coop.toml",
+        include_str!("../../../config/trident_coop.toml"),
+    ),
 ];
 
 /// The built-in scenarios' names.
-pub const BUILTIN_SCENARIOS: &[&str] = &["trident", "station_keeping", "dual_arm_transport"];
+pub const BUILTIN_SCENARIOS: &[&str] = &[
+    "trident",
+    "station_keeping",
+    "dual_arm_transport",
+    "cooperative_transport",
+];
 
 /// A path relative to the repository's root, `..` and `.` resolved.
 fn normalize(path: &Path) -> String {
@@ -375,7 +477,7 @@ fn normalize(path: &Path) -> String {
 }
 
 /// Sets `value` at the dotted `path` of a TOML table.
-fn set(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
+pub(crate) fn set(table: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
     let keys: Vec<&str> = path.split('.').collect();
     if keys.iter().any(|k| k.is_empty()) {
         return Err(format!("`{path}` is not a dotted field path"));
@@ -516,6 +618,7 @@ impl Scenario {
             return Err(bad("rapier.solver_iterations", "must be in 1..=64"));
         }
         self.check_payload(file)?;
+        self.check_cooperation(file)?;
         if !(positive(self.water.density) && nonneg(self.water.gravity)) {
             return Err(bad("water", "density must be > 0, gravity >= 0"));
         }
@@ -573,6 +676,52 @@ impl Scenario {
         Ok(())
     }
 
+    fn check_cooperation(&self, file: &str) -> Result<(), SimError> {
+        let Some(c) = &self.cooperation else {
+            return Ok(());
+        };
+        let bad = |field: &str, message: &str| SimError::Scenario {
+            scenario: file.into(),
+            field: format!("cooperation.{field}"),
+            message: message.into(),
+        };
+        if self.payload.is_none() {
+            return Err(bad("", "two agents need a [payload] to carry"));
+        }
+        if c.start.q.len() != self.start.q.len() {
+            return Err(bad(
+                "start.q",
+                "the second agent has the first's model: as many joint positions",
+            ));
+        }
+        let l = &c.link;
+        if !(l.rate.is_finite() && l.rate > 0.0) {
+            return Err(bad(
+                "link.rate",
+                "must be finite and > 0 (messages per second)",
+            ));
+        }
+        if !(l.latency.is_finite() && l.latency >= 0.0 && l.jitter.is_finite() && l.jitter >= 0.0) {
+            return Err(bad(
+                "link.latency",
+                "latency and jitter must be finite and >= 0 (s)",
+            ));
+        }
+        if !(l.drop >= 0.0 && l.drop < 1.0) {
+            return Err(bad("link.drop", "a probability in [0, 1)"));
+        }
+        if l.silent_after.is_some_and(|t| !t.is_finite()) {
+            return Err(bad("link.silent_after", "must be finite (s)"));
+        }
+        let p = &c.policy;
+        tpik_core::Regularization::new(p.lambda, p.threshold)
+            .and_then(|r| {
+                tpik_core::coop::Policy::new(p.mu0, r, p.stale_after, p.hold_time, p.smoothing)
+            })
+            .map_err(|e| bad("policy", &e.to_string()))?;
+        Ok(())
+    }
+
     fn check_payload(&self, file: &str) -> Result<(), SimError> {
         let bad = |field: &str, message: &str| SimError::Scenario {
             scenario: file.into(),
@@ -600,7 +749,7 @@ impl Scenario {
                         "must be finite, and its mass (the displaced water's plus this) > 0",
                     ));
                 }
-                if p.held_by[0] == p.held_by[1] {
+                if p.held_by[0] == p.held_by[1] && self.cooperation.is_none() {
                     return Err(bad("payload.held_by", "two different frames hold it"));
                 }
                 if !(p

@@ -163,6 +163,14 @@ impl Thrusters {
         }
     }
 
+    /// Allocates `wrench` as [`allocate`](Self::allocate) does and sets every thrust to its
+    /// command at once, lag or not: thrusters already producing it when a run begins.
+    pub fn preload(&mut self, wrench: &Vector6<f64>) -> Allocation {
+        let a = self.allocate(wrench);
+        self.thrust.copy_from(&self.command);
+        a
+    }
+
     /// The commanded thrusts (N).
     pub fn commands(&self) -> &DVector<f64> {
         &self.command

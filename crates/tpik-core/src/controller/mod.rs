@@ -10,7 +10,7 @@
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
-use nalgebra::{Isometry3, SMatrix, SVector, Vector6};
+use nalgebra::{Isometry3, SMatrix, SVector, UnitQuaternion, Vector6};
 
 use crate::error::{Error, Result, check_pose};
 use crate::hierarchy::{LevelReport, LevelRows, Params, Solver};
@@ -88,6 +88,9 @@ pub struct Controller<
     /// The object level of the last [`local`](Self::local) solve, which
     /// [`constrained`](Self::constrained) continues.
     local_level: Option<usize>,
+    /// The held object's orientation (world) at the last [`local`](Self::local) solve: the
+    /// frame its velocities are exchanged in.
+    object_rotation: UnitQuaternion<T>,
     output: Output<T, N>,
 }
 
@@ -112,6 +115,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             actions: None,
             ramps: [T::one(); L],
             local_level: None,
+            object_rotation: UnitQuaternion::identity(),
             output: Output {
                 y: SVector::zeros(),
                 vehicle_reference: Vector6::zeros(),
@@ -167,6 +171,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
                 actions: _,
                 ramps: _,
                 local_level: _,
+                object_rotation: _,
                 output: _,
             } = c;
         };
@@ -196,6 +201,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             addr_of_mut!((*p).actions).write(None);
             addr_of_mut!((*p).ramps).write([T::one(); L]);
             addr_of_mut!((*p).local_level).write(None);
+            addr_of_mut!((*p).object_rotation).write(UnitQuaternion::identity());
             addr_of_mut!((*p).output).write(Output {
                 y: SVector::zeros(),
                 vehicle_reference: Vector6::zeros(),

@@ -104,6 +104,17 @@ impl JointController {
         &self.torque
     }
 
+    /// Starts the integral action at the state where it gives `torques` (a load already held
+    /// when the run begins), each within its joint's effort.
+    pub fn preload(&mut self, torques: &[f64]) {
+        let w = self.gains.bandwidth;
+        for (i, t) in torques.iter().enumerate().take(self.integral.len()) {
+            let t = t.clamp(-self.effort[i], self.effort[i]);
+            self.integral[i] = t / (self.inertia[i] * w * w / 4.0);
+            self.torque[i] = t;
+        }
+    }
+
     /// The inertias the gains are scaled by.
     pub fn inertia(&self) -> &[f64] {
         &self.inertia

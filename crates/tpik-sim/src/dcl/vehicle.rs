@@ -111,6 +111,19 @@ impl VehicleController {
         })
     }
 
+    /// Starts the integral action at the state where, at rest, it gives `wrench` (vehicle
+    /// frame: a load already held when the run begins).
+    pub fn preload(&mut self, wrench: &Vector6<f64>) {
+        for i in 0..6 {
+            let w = if i < 3 {
+                self.gains.linear_bandwidth
+            } else {
+                self.gains.angular_bandwidth
+            };
+            self.integral[i] = wrench[i] / (self.inertia[i] * w * w / 4.0);
+        }
+    }
+
     /// Forgets the integral.
     pub fn reset(&mut self) {
         self.integral = Vector6::zeros();
