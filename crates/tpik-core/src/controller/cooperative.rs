@@ -13,13 +13,14 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
     Controller<T, N, F, L, R, S>
 {
     /// Step 1 of the cooperation: every task updated from `input`, the stack solved as it is
-    /// (vehicle and arm free, no arm-vehicle coordination), `object_level` the level holding
+    /// down to the object's level (vehicle and arm free, no arm-vehicle coordination), `object_level` the level holding
     /// the object's velocity rows alone (six rows: a [`HeldObject`](crate::tasks::HeldObject)
     /// task). Gives `ẋ̄` (that level's references), `ẋᵢ = J_o ẏᵢ` and `Hᵢ` from the projector
     /// the levels above it leave ([`feasible`]), all in the object's frame (its linear and
     /// angular velocity at its origin, on its own axes as the agent estimates them: the frame
     /// in which two agents' numbers agree whatever their navigation errors); `ẏᵢ` is
-    /// [`output`](Self::output)'s `y`.
+    /// [`output`](Self::output)'s `y` (the levels down to the object's: those below it cannot
+    /// change `J_o ẏᵢ`).
     pub fn local(&mut self, input: &Input<'_, T>, object_level: usize) -> Result<Local<T>> {
         self.local_level = None;
         if object_level >= self.level_count {
@@ -52,6 +53,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
         for (i, o) in order.iter_mut().enumerate() {
             *o = i;
         }
+        // the levels below the object's act in its null space: they cannot change J_o ẏ
         let mut q = SMatrix::<T, N, N>::identity();
         let y = solve(
             &mut self.solver,
@@ -59,8 +61,8 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             &self.levels[..self.level_count],
             &self.rows[..self.level_count],
             &self.ramps,
-            &order[..self.level_count],
-            &self.weights,
+            &order[..=object_level],
+            None,
             Some((object_level, &mut q)),
         )?;
         // J_o and ẋ̄ in the object's frame, where both agents' numbers mean the same motion

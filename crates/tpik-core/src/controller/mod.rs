@@ -431,7 +431,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             &self.rows[..self.level_count],
             &self.ramps,
             order,
-            &self.weights,
+            Some(&self.weights),
             None,
         )?;
         // their columns are zero, so these are rounding residues (1e-18): make them exact
@@ -476,7 +476,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
                 &self.rows[..self.level_count],
                 &self.ramps,
                 order,
-                &arm_weights,
+                Some(&arm_weights),
                 None,
             )?;
             for i in 0..v0 {
@@ -497,7 +497,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
 /// Solves the levels in `order` (with their transition ramps) and the least-priority level,
 /// as the step's `pass` (0, or 1 for the coordination's second solve: [`Solver::reset_as`]);
 /// `capture = (k, q)` writes into `q` the projector `Q` the levels before position `k` of
-/// `order` leave.
+/// `order` leave; without `weights` there is no least-priority level.
 #[allow(clippy::too_many_arguments)]
 fn solve<T: Real, const N: usize, const R: usize, const S: usize>(
     solver: &mut Solver<T, N, 16, S>,
@@ -506,7 +506,7 @@ fn solve<T: Real, const N: usize, const R: usize, const S: usize>(
     rows: &[LevelRows<T, N, R>],
     ramps: &[T],
     order: &[usize],
-    weights: &SVector<T, N>,
+    weights: Option<&SVector<T, N>>,
     mut capture: Option<(usize, &mut SMatrix<T, N, N>)>,
 ) -> Result<SVector<T, N>> {
     solver.reset_as(pass);
@@ -527,6 +527,8 @@ fn solve<T: Real, const N: usize, const R: usize, const S: usize>(
             solver.level_rows(&scaled)?;
         }
     }
-    solver.least_priority(weights)?;
+    if let Some(w) = weights {
+        solver.least_priority(w)?;
+    }
     solver.finish()
 }

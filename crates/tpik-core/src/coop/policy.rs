@@ -5,7 +5,7 @@
 use nalgebra::{Matrix6, SMatrix, Vector6};
 
 use crate::error::{Error, Input, Result};
-use crate::pinv;
+use crate::linalg::spectral::{Factor, Fail, Spectral};
 use crate::regularization::Regularization;
 use crate::scalar::Real;
 
@@ -25,8 +25,14 @@ pub fn feasible<T: Real, const N: usize>(
     check(j_o, Input::Jacobian)?;
     check(q, Input::Value)?;
     let x = j_o * q;
-    let g = x * x.transpose();
-    let h = g * pinv::symmetric(&symmetrize(&g), reg)?;
+    let g = symmetrize(&(x * x.transpose()));
+    let p = inverse(&g, reg)?;
+    // H = P(G) G, column by column (P(G) and G commute)
+    let mut h = Matrix6::zeros();
+    for c in 0..6 {
+        let col: [T; 6] = g.column(c).into_owned().into();
+        h.set_column(c, &Vector6::from(p.apply(&col)));
+    }
     let h = symmetrize(&h);
     check(&h, Input::Value).map_err(|_| Error::Overflow { level: 0 })?;
     Ok(h)
@@ -72,14 +78,27 @@ pub fn project<T: Real>(
     check(h_a, Input::Value)?;
     check(h_b, Input::Value)?;
     check(x_hat, Input::Reference)?;
-    let cct = h_a * h_a.transpose() + h_b * h_b.transpose();
-    let cu = h_a * x_hat - h_b * x_hat;
-    let w = pinv::symmetric(&symmetrize(&cct), reg)? * cu;
+    let cct = symmetrize(&(h_a * h_a.transpose() + h_b * h_b.transpose()));
+    let cu: [T; 6] = (h_a * x_hat - h_b * x_hat).into();
+    let w = Vector6::from(inverse(&cct, reg)?.apply(&cu));
     let a = h_a * (x_hat - h_a.transpose() * w);
     let b = h_b * (x_hat + h_b.transpose() * w);
     check(&a, Input::Value).map_err(|_| Error::Overflow { level: 0 })?;
     check(&b, Input::Value).map_err(|_| Error::Overflow { level: 0 })?;
     Ok((a, b))
+}
+
+/// iCAT's regularized inverse `P` of a symmetric PSD `6×6` matrix, factored: a Cholesky
+/// solve when it proves no eigenvalue is in the bell (the usual case: an agent free in every
+/// direction), the bounded eigen-decomposition otherwise; eigenvalues `<= 1e-8` dropped.
+fn inverse<T: Real>(m: &Matrix6<T>, reg: &Regularization<T>) -> Result<Factor<T, 6>> {
+    let mut f = Factor::new();
+    f.compute(m, 6, Spectral::Icat(*reg), T::zero())
+        .map_err(|e| match e {
+            Fail::NotConverged => Error::NotConverged { level: 0 },
+            Fail::Overflow | Fail::Capacity => Error::Overflow { level: 0 },
+        })?;
+    Ok(f)
 }
 
 /// `(M + Mᵀ)/2`: the exact symmetry rounding leaves out.
