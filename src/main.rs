@@ -25,7 +25,8 @@ use tpik::sim::{Run, Scenario, Simulation};
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
-    /// A built-in scenario (trident, station_keeping, dual_arm_transport) or a scenario file.
+    /// A built-in scenario (trident, station_keeping, dual_arm_transport, cooperative_transport)
+    /// or a scenario file.
     #[arg(long, default_value = "trident")]
     scenario: String,
     /// Seed of every random process, 0 to 2^63 - 1 (overrides the scenario's `seed`).
@@ -325,6 +326,77 @@ fn plot(run: &Run, args: &Args) -> Result<(), String> {
     Ok(())
 }
 
+/// Two agents carrying one object: the run, its summary and its log (Foxglove MCAP).
+fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
+    let error = |message: &dyn std::fmt::Display| {
+        eprintln!("tpik: {message}");
+        ExitCode::from(2)
+    };
+    if args.hil.is_some() || args.live.is_some() || args.log_format != LogFormat::Foxglove {
+        return error(&"a cooperative scenario runs in process, logged to a Foxglove MCAP");
+    }
+    let sim = match tpik::sim::cooperative::CooperativeSimulation::new(scenario.clone()) {
+        Ok(s) => s,
+        Err(e) => return error(&e),
+    };
+    println!(
+        "tpik: scenario {} (seed {}, at most {} s): {}",
+        scenario.name, scenario.seed, scenario.duration, scenario.description
+    );
+    let log = (!args.no_log).then(|| args.out.join(format!("{}.mcap", file_stem(&scenario.name))));
+    if log.is_some()
+        && let Err(e) = std::fs::create_dir_all(&args.out)
+    {
+        return error(&format!("{}: {e}", args.out.display()));
+    }
+    let (run, failed) = match sim.run(log.as_deref()) {
+        Ok(r) => (r, None),
+        Err((e, r)) => (*r, Some(e)),
+    };
+    let g = &scenario.goal;
+    match (run.arrived_at, run.last()) {
+        (Some(t), Some(l)) => println!(
+            "arrived: t = {t:.2} s (within {} m and {:.1}° for {} s); at the end {:.1} mm, {:.2}°",
+            g.tolerance,
+            g.angle_tolerance.unwrap_or(0.0).to_degrees(),
+            g.hold,
+            l.position_error * 1e3,
+            l.angle_error.to_degrees()
+        ),
+        (None, Some(l)) => println!(
+            "not arrived: at the end {:.1} mm, {:.2}° from the goal",
+            l.position_error * 1e3,
+            l.angle_error.to_degrees()
+        ),
+        _ => {}
+    }
+    let (f, m) = run.internal_rms(0.0);
+    println!(
+        "internal wrench (RMS): {f:.2} N, {m:.2} N m; least joint margin {:.3} rad; largest \
+         torque {:.0} % of its effort",
+        run.min_joint_margin(),
+        run.max_torque_ratio() * 100.0
+    );
+    let l = run.link;
+    println!(
+        "link: {} messages sent, {} lost, {} delivered",
+        l.sent, l.lost, l.delivered
+    );
+    if let Some(p) = log.as_deref().filter(|p| p.exists()) {
+        println!("log: {}", p.display());
+    }
+    if let Some(e) = failed {
+        return error(&format!("the run failed: {e}"));
+    }
+    if run.arrived_at.is_some() {
+        println!("result: success");
+        ExitCode::SUCCESS
+    } else {
+        println!("result: FAILED");
+        ExitCode::FAILURE
+    }
+}
+
 fn simulate(args: &Args) -> ExitCode {
     let error = |message: &dyn std::fmt::Display| {
         eprintln!("tpik: {message}");
@@ -338,6 +410,9 @@ fn simulate(args: &Args) -> ExitCode {
         Ok(s) => s,
         Err(e) => return error(&e),
     };
+    if scenario.cooperation.is_some() {
+        return cooperate(args, scenario);
+    }
     let mut sim = match Simulation::new(scenario.clone()) {
         Ok(s) => s,
         Err(e) => return error(&e),

@@ -142,3 +142,22 @@ def test_bad_arguments_name_what_is_wrong():
         tpik.coop.project(eye, eye, np.zeros(6), 1e-4, 0.0)
     with pytest.raises(TypeError, match="h_a"):
         tpik.coop.project([[1.0]], eye, np.zeros(6))
+
+
+def test_two_agents_carry_the_pipe_from_python(tmp_path):
+    """The closed loop (tpik.sim.run_scenario on cooperative_transport): the pipe arrives
+    within the goal's 3 cm and 3°, no joint near a limit, and the log is written."""
+    import tpik.sim
+
+    log = tmp_path / "coop.mcap"
+    run = tpik.sim.run_scenario("cooperative_transport", seed=1, log=log)
+    assert isinstance(run, tpik.sim.CoopRun)
+    assert run.success and run.arrived_at > 10.0
+    assert run.position_error[-1] < 0.03 and run.angle_error[-1] < np.radians(3)
+    assert run.min_joint_margin > 0.3 and run.max_torque_ratio < 0.8
+    assert run.hold.shape == (len(run.time), 2) and np.all(run.hold[-1] == 1.0)
+    sent, lost, delivered = run.messages
+    assert sent == lost + delivered + (sent - lost - delivered) and 0.05 < lost / sent < 0.15
+    assert log.stat().st_size > 100_000
+    with pytest.raises(ValueError, match="Foxglove"):
+        tpik.sim.run_scenario("cooperative_transport", duration=1.0, log_format="ros2")

@@ -59,7 +59,12 @@ def run(logged):
 
 
 def test_module():
-    assert tpik.sim.scenarios() == ["trident", "station_keeping", "dual_arm_transport"]
+    assert tpik.sim.scenarios() == [
+        "trident",
+        "station_keeping",
+        "dual_arm_transport",
+        "cooperative_transport",
+    ]
     assert tpik.sim.run_scenario is run_scenario
     assert tpik.sim.Run is Run
     assert tpik._tpik.sim.run_scenario is run_scenario

@@ -368,6 +368,92 @@ enum Failure {
     },
 }
 
+/// A run of two agents carrying one object (a scenario with `[cooperation]`): one row per
+/// control step, read-only arrays, agent a's column first.
+#[pyclass(module = "tpik.sim", name = "CoopRun", frozen)]
+pub struct CoopRun {
+    /// Simulated time of every sample (s), shape (k,).
+    #[pyo3(get)]
+    time: Array1,
+    /// The object's distance to its goal (m), (k,).
+    #[pyo3(get)]
+    position_error: Array1,
+    /// The object's angle to its goal orientation (rad), (k,).
+    #[pyo3(get)]
+    angle_error: Array1,
+    /// The internal force the two grippers exert on it (N), (k,).
+    #[pyo3(get)]
+    internal_force: Array1,
+    /// The internal moment (N m), (k,).
+    #[pyo3(get)]
+    internal_moment: Array1,
+    /// Each agent's hold factor (1 moving, 0 holding), (k, 2).
+    #[pyo3(get)]
+    hold: Array2,
+    /// The age of each agent's newest message from its peer (s; inf before the first), (k, 2).
+    #[pyo3(get)]
+    peer_age: Array2,
+    /// When the object came within tolerance of its goal to stay (s), or None.
+    #[pyo3(get)]
+    arrived_at: Option<f64>,
+    /// The least distance of any joint of either agent from its limit (rad or m).
+    #[pyo3(get)]
+    min_joint_margin: f64,
+    /// The largest |torque| / effort of any joint of either agent.
+    #[pyo3(get)]
+    max_torque_ratio: f64,
+    /// Messages the link carried: (sent, lost, delivered).
+    #[pyo3(get)]
+    messages: (u64, u64, u64),
+    /// Wall-clock time of the run (s).
+    #[pyo3(get)]
+    wall_time: f64,
+}
+
+#[pymethods]
+impl CoopRun {
+    /// Whether the object arrived.
+    #[getter]
+    fn success(&self) -> bool {
+        self.arrived_at.is_some()
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!(
+            "CoopRun(samples={}, arrived_at={:?})",
+            self.time.bind(py).len().unwrap_or(0),
+            self.arrived_at
+        )
+    }
+}
+
+impl CoopRun {
+    fn new(py: Python<'_>, run: tpik_sim::cooperative::CoopRun) -> PyResult<Self> {
+        let s = &run.samples;
+        let col = |f: &dyn Fn(&tpik_sim::cooperative::CoopSample) -> f64| {
+            column(py, s.iter().map(f).collect())
+        };
+        let pair = |f: &dyn Fn(&tpik_sim::cooperative::AgentSample) -> f64| {
+            let rows: Vec<Vec<f64>> = s.iter().map(|x| x.agents.iter().map(f).collect()).collect();
+            matrix(py, rows.iter().map(|r| r.as_slice()), 2)
+        };
+        Ok(Self {
+            time: col(&|x| x.time)?,
+            position_error: col(&|x| x.position_error)?,
+            angle_error: col(&|x| x.angle_error)?,
+            internal_force: col(&|x| x.internal_force)?,
+            internal_moment: col(&|x| x.internal_moment)?,
+            hold: pair(&|a| a.hold)?,
+            peer_age: pair(&|a| a.peer_age)?,
+            arrived_at: run.arrived_at,
+            min_joint_margin: run.min_joint_margin(),
+            max_torque_ratio: run.max_torque_ratio(),
+            messages: (run.link.sent, run.link.lost, run.link.delivered),
+            wall_time: run.wall_time,
+        })
+    }
+}
+
 /// Runs a scenario and returns its recorded samples as a :class:`Run`.
 ///
 /// ``name`` is a built-in scenario (see :func:`scenarios`) or the path of a scenario TOML
@@ -384,7 +470,8 @@ enum Failure {
 /// (``KeyboardInterrupt``). An unknown scenario or field, a bad value
 /// or a diverging simulation raise ``ValueError``; an error during the run says how far it
 /// got (and whether the partial log is a valid MCAP file), and the exception's ``run``
-/// attribute holds the partial :class:`Run`.
+/// attribute holds the partial :class:`Run`. A scenario with two agents
+/// (``cooperative_transport``) gives a :class:`CoopRun` (the GIL released, no Ctrl-C).
 #[pyfunction]
 #[pyo3(
     signature = (name, seed = Seed(toml::Value::Integer(0)), duration = None, log = None, log_format = "foxglove", **overrides),
@@ -398,7 +485,7 @@ fn run_scenario(
     log: Option<PathBuf>,
     log_format: &str,
     overrides: Option<&Bound<'_, PyDict>>,
-) -> PyResult<Run> {
+) -> PyResult<Py<PyAny>> {
     let name = scenario_name(name)?;
     let format: LogFormat = log_format
         .parse()
@@ -408,6 +495,20 @@ fn run_scenario(
         fields.push(("duration".into(), toml::Value::Float(d)));
     }
     fields.extend(override_fields(overrides)?);
+    let scenario = Scenario::load(&name, &fields).map_err(|e| value(e.to_string().trim_end()))?;
+    if scenario.cooperation.is_some() {
+        if format != LogFormat::Foxglove {
+            return Err(value(
+                "a cooperative run logs to a Foxglove MCAP (log_format='foxglove')",
+            ));
+        }
+        let sim = tpik_sim::cooperative::CooperativeSimulation::new(scenario)
+            .map_err(|e| value(e.to_string().trim_end()))?;
+        let run = py
+            .detach(|| sim.run(log.as_deref()))
+            .map_err(|(e, _)| value(e.to_string().trim_end()))?;
+        return Ok(Py::new(py, CoopRun::new(py, run)?)?.into_any());
+    }
     // Ctrl-C stops the run at its next physics step and raises KeyboardInterrupt
     let result = crate::campaign::interruptible(py, |stop| {
         let scenario = Scenario::load(&name, &fields).map_err(Failure::Setup)?;
@@ -422,7 +523,7 @@ fn run_scenario(
             })
     })?;
     match result {
-        Ok(run) => Run::new(py, run),
+        Ok(run) => Ok(Py::new(py, Run::new(py, run)?)?.into_any()),
         Err(Failure::Setup(e)) => Err(value(e.to_string().trim_end())),
         Err(Failure::Run {
             error,
@@ -479,6 +580,7 @@ pub(crate) fn register(parent: &Bound<'_, PyModule>) -> PyResult<()> {
          arrays.",
     )?;
     m.add_class::<Run>()?;
+    m.add_class::<CoopRun>()?;
     m.add_function(wrap_pyfunction!(run_scenario, &m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, &m)?)?;
     crate::campaign::add(&m)?;

@@ -119,6 +119,14 @@ impl Simulation {
     /// Builds a scenario: the plant from its URDF and hydrodynamics, the controller from its
     /// stack on the same URDF, the sensors and the dynamic control layer.
     pub fn new(scenario: Scenario) -> Result<Self, SimError> {
+        if scenario.cooperation.is_some() {
+            return Err(SimError::Scenario {
+                scenario: scenario.name.clone(),
+                field: "cooperation".into(),
+                message: "two agents: run it with tpik_sim::cooperative::CooperativeSimulation"
+                    .into(),
+            });
+        }
         let (urdf, urdf_file) = scenario.read(&scenario.model)?;
         let (robot, names) = tpik_core::dynamic::parse(&urdf, &urdf_file)?;
         let (stack_text, stack_file) = scenario.read(&scenario.stack)?;

@@ -4,6 +4,8 @@
 //! the arrival the pipe's true pose against its goal: nothing here reads the controllers'
 //! own numbers.
 
+mod common;
+
 use tpik_sim::Scenario;
 use tpik_sim::cooperative::{CoopRun, CooperativeSimulation};
 
@@ -15,7 +17,7 @@ fn run(overrides: &[(&str, toml::Value)]) -> CoopRun {
     let scenario = Scenario::load("cooperative_transport", &o).expect("the scenario loads");
     CooperativeSimulation::new(scenario)
         .expect("the scenario builds")
-        .run()
+        .run(None)
         .map_err(|(e, _)| e)
         .expect("the run completes")
 }
@@ -199,4 +201,76 @@ fn the_second_agent_needs_its_own_start_and_a_payload() {
     .expect("loads");
     let e = CooperativeSimulation::new(s).err().expect("no such level");
     assert!(e.to_string().contains("nowhere"), "{e}");
+}
+
+#[test]
+fn the_log_holds_both_robots_the_pipe_the_link_and_each_agents_cooperation() {
+    let scenario =
+        Scenario::load("cooperative_transport", &[("duration".into(), 4.0.into())]).expect("loads");
+    let path = std::env::temp_dir().join(format!("tpik-coop-{}.mcap", std::process::id()));
+    let run = CooperativeSimulation::new(scenario)
+        .expect("builds")
+        .run(Some(&path))
+        .map_err(|(e, _)| e)
+        .expect("runs");
+    let bytes = std::fs::read(&path).expect("the log");
+    std::fs::remove_file(&path).ok();
+    let mut topics = std::collections::BTreeMap::<String, Vec<(u64, serde_json::Value)>>::new();
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP stream") {
+        let m = m.expect("a message");
+        let schema = m.channel.schema.as_ref().expect("a schema");
+        let json = common::decode(&schema.name, &schema.data, &m.data);
+        topics
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push((m.log_time, json));
+    }
+    for t in [
+        "/tf",
+        "/scene",
+        "/tpik/a/activations",
+        "/tpik/b/activations",
+        "/tpik/a/q",
+        "/tpik/b/torques",
+        "/tpik/a/cooperation",
+        "/tpik/b/cooperation",
+        "/tpik/object",
+        "/tpik/link",
+    ] {
+        assert!(topics.contains_key(t), "no {t} in {:?}", topics.keys());
+    }
+    // both robots' frames and the pipe on /tf
+    let tf = &topics["/tf"][0].1;
+    let frames: Vec<&str> = tf["transforms"]
+        .as_array()
+        .expect("transforms")
+        .iter()
+        .map(|t| t["child_frame_id"].as_str().expect("a frame id"))
+        .collect();
+    assert!(
+        frames.contains(&"a/vehicle") && frames.contains(&"b/vehicle"),
+        "{frames:?}"
+    );
+    assert!(frames.contains(&"payload"), "{frames:?}");
+    // each agent's hold and cooperative velocity, as the run has them, bit for bit
+    for (k, a) in ["a", "b"].iter().enumerate() {
+        let logged = &topics[&format!("/tpik/{a}/cooperation")];
+        assert_eq!(logged.len(), run.samples.len());
+        for ((_, json), s) in logged.iter().zip(&run.samples) {
+            let agent = &s.agents[k];
+            assert_eq!(json["hold"].as_f64(), Some(agent.hold));
+            assert_eq!(json["cooperative_vy"].as_f64(), Some(agent.cooperative[1]));
+        }
+    }
+    // the link's messages: sent by one agent, delivered to the other, aged by the latency
+    let link = &topics["/tpik/link"];
+    assert!(link.len() > 40, "{} messages delivered in 4 s", link.len());
+    for (_, m) in link {
+        let age = m["age"].as_f64().expect("an age");
+        assert!(
+            (0.0..0.5).contains(&age),
+            "a message {age} s old on arrival"
+        );
+        assert!(m["to"].as_f64() == Some(0.0) || m["to"].as_f64() == Some(1.0));
+    }
 }

@@ -19,9 +19,9 @@ import os
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from ._tpik.sim import Run, campaign_plan, campaign_run, run_scenario, scenarios
+from ._tpik.sim import CoopRun, Run, campaign_plan, campaign_run, run_scenario, scenarios
 
-__all__ = ["Run", "campaign", "run_scenario", "scenarios"]
+__all__ = ["CoopRun", "Run", "campaign", "run_scenario", "scenarios"]
 
 
 def _seeds(seeds: int | str | Iterable[int]) -> list[int]:

@@ -124,6 +124,50 @@ class Run:
     def seed(self) -> int:
         """Its seed."""
 
+class CoopRun:
+    """A run of two agents carrying one object: one row per control step (k rows), read-only,
+    agent a's column first."""
+
+    @property
+    def time(self) -> Array:
+        """Simulated time of every sample (s), (k,)."""
+    @property
+    def position_error(self) -> Array:
+        """The object's distance to its goal (m), (k,)."""
+    @property
+    def angle_error(self) -> Array:
+        """The object's angle to its goal orientation (rad), (k,)."""
+    @property
+    def internal_force(self) -> Array:
+        """The internal force the two grippers exert on it (N), (k,)."""
+    @property
+    def internal_moment(self) -> Array:
+        """The internal moment (N m), (k,)."""
+    @property
+    def hold(self) -> Array:
+        """Each agent's hold factor (1 moving, 0 holding), (k, 2)."""
+    @property
+    def peer_age(self) -> Array:
+        """The age of each agent's newest message from its peer (s), (k, 2)."""
+    @property
+    def arrived_at(self) -> float | None:
+        """When the object came within tolerance of its goal to stay (s), or None."""
+    @property
+    def success(self) -> bool:
+        """Whether the object arrived."""
+    @property
+    def min_joint_margin(self) -> float:
+        """The least distance of any joint of either agent from its limit."""
+    @property
+    def max_torque_ratio(self) -> float:
+        """The largest |torque| / effort of any joint of either agent."""
+    @property
+    def messages(self) -> tuple[int, int, int]:
+        """Messages the link carried: (sent, lost, delivered)."""
+    @property
+    def wall_time(self) -> float:
+        """Wall-clock time of the run (s)."""
+
 def run_scenario(
     name: str | os.PathLike[str],
     seed: int = 0,
@@ -131,9 +175,10 @@ def run_scenario(
     log: str | os.PathLike[str] | None = None,
     log_format: Literal["foxglove", "ros2"] = "foxglove",
     **overrides: OverrideValue,
-) -> Run:
+) -> Run | CoopRun:
     """Runs a scenario (built-in name or TOML path); keywords override its fields, `__`
-    standing for `.`. `log` is an MCAP file (log_format "foxglove") or a rosbag2 folder
+    standing for `.`; a scenario with two agents (`cooperative_transport`) gives a CoopRun.
+    `log` is an MCAP file (log_format "foxglove") or a rosbag2 folder
     ("ros2"). Raises ValueError (bad scenario, field or value, or a failed run, the
     partial Run in the exception's `run` attribute) or TypeError (unsupported value)."""
 

@@ -14,10 +14,13 @@
 
 mod fleet;
 mod link;
+mod record;
 
 pub use fleet::{Fleet, Member};
 pub use link::{Link, LinkCounts};
+pub use record::AGENTS;
 
+use std::path::Path;
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Vector6};
@@ -29,6 +32,7 @@ use tpik_core::model::urdf::Names;
 
 use crate::dcl::{JointController, VehicleController};
 use crate::error::SimError;
+use crate::log::LogOptions;
 use crate::multibody::JointKind;
 use crate::noise::Noise;
 use crate::plant::{PayloadConfig, drift};
@@ -61,7 +65,7 @@ pub struct AgentSample {
     pub activations: Vec<f64>,
     /// The hold factor (1: moving; 0: holding; 1 when uncoordinated).
     pub hold: f64,
-    /// The age of the peer's newest message (s; infinite before the first, NaN uncoordinated).
+    /// The age of the peer's newest message (s; infinite before the first and uncoordinated).
     pub peer_age: f64,
     /// The object velocity it holds as its constraint, `x̃ᵢ` (zero uncoordinated).
     pub cooperative: Vector6<f64>,
@@ -177,6 +181,7 @@ struct Periods {
     vehicle: u64,
     joints: u64,
     navigation: u64,
+    log: u64,
     /// Control steps per link message.
     link: u64,
 }
@@ -389,6 +394,7 @@ impl CooperativeSimulation {
             vehicle: period(r.physics, scenario.dcl.vehicle.rate),
             joints: period(r.physics, scenario.dcl.joints.rate),
             navigation: period(r.physics, scenario.navigation.rate),
+            log: period(r.physics, r.log),
             link: period(r.kcl, spec.link.rate),
         };
         Ok(Self {
@@ -568,11 +574,7 @@ impl CooperativeSimulation {
                 hold: a
                     .decision
                     .map_or(if coordinated { 0.0 } else { 1.0 }, |d| d.hold),
-                peer_age: if coordinated {
-                    a.decision.map_or(f64::INFINITY, |d| d.peer_age)
-                } else {
-                    f64::NAN
-                },
+                peer_age: a.decision.map_or(f64::INFINITY, |d| d.peer_age),
                 cooperative: a.decision.map_or(Vector6::zeros(), |d| d.velocity),
                 local: a.local.map_or(Vector6::zeros(), |l| l.velocity),
                 desired: a.local.map_or(Vector6::zeros(), |l| l.desired),
@@ -597,8 +599,11 @@ impl CooperativeSimulation {
     }
 
     /// Runs the scenario to its end (or until the object has been held on its goal, with
-    /// `stop_when_done`). On an error the run so far comes with it.
-    pub fn run(mut self) -> Result<CoopRun, (SimError, Box<CoopRun>)> {
+    /// `stop_when_done`), logging to `log` if given (the Foxglove MCAP: [`record`]'s
+    /// channels). On an error the run so far comes with it, and the log is a valid file.
+    ///
+    /// [`record`]: self
+    pub fn run(mut self, log: Option<&Path>) -> Result<CoopRun, (SimError, Box<CoopRun>)> {
         let robot = &self.fleet.members[0].robot;
         let mut run = CoopRun {
             samples: Vec::new(),
@@ -610,12 +615,34 @@ impl CooperativeSimulation {
             efforts: robot.joints.iter().map(|j| j.effort).collect(),
             wall_time: 0.0,
         };
+        let mut logger = match log {
+            Some(p) => match record::CoopLogger::create(Some(p), &self, &LogOptions::default()) {
+                Ok(l) => Some(l),
+                Err(e) => return Err((e, Box::new(run))),
+            },
+            None => None,
+        };
         let started = std::time::Instant::now();
         let steps = (self.scenario.duration * self.scenario.rates.physics).round() as u64;
         let mut within_since: Option<f64> = None;
         let result = (|| {
             for _ in 0..steps {
-                let Some(s) = self.step()? else { continue };
+                let frame = self.steps.is_multiple_of(self.periods.log);
+                let sample = self.step()?;
+                if let Some(l) = logger.as_mut() {
+                    if frame {
+                        l.frame(&self)?;
+                    }
+                    if let Some(s) = &sample {
+                        // the messages delivered at this control step
+                        for (to, m) in &self.inbox {
+                            l.received(s.time, *to, m)?;
+                        }
+                        l.sample(s)?;
+                    }
+                }
+                self.inbox.clear();
+                let Some(s) = sample else { continue };
                 if self.scenario.within_goal(s.position_error, s.angle_error) {
                     let since = *within_since.get_or_insert(s.time);
                     if run.arrived_at.is_none() && s.time - since >= self.scenario.goal.hold {
@@ -633,9 +660,10 @@ impl CooperativeSimulation {
         })();
         run.wall_time = started.elapsed().as_secs_f64();
         run.link = self.link.counts();
-        match result {
-            Ok(()) => Ok(run),
-            Err(e) => Err((e, Box::new(run))),
+        let closed = logger.map_or(Ok(()), |l| l.finish());
+        match (result, closed) {
+            (Ok(()), Ok(())) => Ok(run),
+            (Err(e), _) | (Ok(()), Err(e)) => Err((e, Box::new(run))),
         }
     }
 }
