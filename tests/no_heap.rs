@@ -140,3 +140,86 @@ fn a_dual_arm_transport_allocates_nothing() {
         "dual-arm controller steps allocated"
     );
 }
+
+#[test]
+fn two_cooperating_agents_allocate_nothing() {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    use tpik::core::controller::{Controller, Input};
+    use tpik::core::coop::{Cooperation, Policy};
+    use tpik::core::{Regularization, config, model::urdf};
+    // two agents of config/trident_coop.toml, each integrating its own cooperative y, the
+    // messages exchanged every tenth step: the whole cycle of both, 5 000 times
+    let (model, names) = urdf::load::<f64, 13, 32>("urdf/trident.urdf").unwrap();
+    let stack = config::load("config/trident_coop.toml").unwrap();
+    let level = stack
+        .levels
+        .iter()
+        .position(|l| l.name.as_deref() == Some("object"))
+        .unwrap();
+    let build = || -> Controller<f64, 13, 32, 12, 16> {
+        stack
+            .build(model.clone(), &names, "trident_coop.toml")
+            .unwrap()
+    };
+    let policy = Policy::new(
+        0.01,
+        Regularization::new(1e-4, 1e-2).unwrap(),
+        2.0,
+        2.0,
+        0.3,
+    )
+    .unwrap();
+    let mut agents = [
+        (build(), Cooperation::new(policy, 0).unwrap()),
+        (build(), Cooperation::new(policy, 1).unwrap()),
+    ];
+    let goal = Isometry3::from_parts(
+        Translation3::new(0.0, 3.0, 2.0),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5),
+    );
+    let mut vehicles = [
+        Isometry3::translation(-2.0866, 0.0, 3.0),
+        Isometry3::from_parts(
+            Translation3::new(2.0866, 0.0, 3.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, core::f64::consts::PI),
+        ),
+    ];
+    let mut qs = [[0.0, 0.5, 0.0, 1.2, 0.0, -0.6, 0.0]; 2];
+    let start = allocations();
+    for k in 0..5_000 {
+        let t = k as f64 * 0.01;
+        let mut messages = [None; 2];
+        let mut locals = [None; 2];
+        for (i, (c, coop)) in agents.iter_mut().enumerate() {
+            let input = Input {
+                q: &qs[i],
+                vehicle: vehicles[i],
+                object: goal,
+                vehicle_velocity: None,
+                time: t,
+            };
+            let local = c.local(&input, level).unwrap();
+            if k % 10 == 0 {
+                messages[i] = Some(coop.message(&local, t));
+            }
+            locals[i] = Some(local);
+        }
+        for i in 0..2 {
+            if let Some(m) = messages[1 - i] {
+                agents[i].1.receive(&m).unwrap();
+            }
+        }
+        for (i, (c, coop)) in agents.iter_mut().enumerate() {
+            let d = coop.velocity(locals[i].as_ref().unwrap(), t).unwrap();
+            let y = c.constrained(&d.velocity, None).unwrap().y;
+            for j in 0..7 {
+                qs[i][j] += y[j] * 0.01;
+            }
+            let v = &mut vehicles[i];
+            v.translation.vector += v.rotation * Vector3::new(y[7], y[8], y[9]) * 0.01;
+            v.rotation *=
+                UnitQuaternion::from_scaled_axis(Vector3::new(y[10], y[11], y[12]) * 0.01);
+        }
+    }
+    assert_eq!(allocations() - start, 0, "the agents' cycles allocated");
+}
