@@ -164,7 +164,7 @@ fn messages_speak_the_scenario_files_language() {
     // the built-in scenarios as a plain list
     let stderr = refused(&["--scenario", "nope"]);
     assert!(
-        stderr.contains("(trident, station_keeping, dual_arm_transport)"),
+        stderr.contains("(trident, station_keeping, dual_arm_transport, cooperative_transport)"),
         "{stderr}"
     );
     // a negative seed is a seed out of range, not an unknown option
@@ -341,4 +341,34 @@ fn ctrl_c_stops_a_campaign_and_writes_the_runs_it_has() {
             .any(|r| r.contains("the run was stopped at t =")),
         "{csv}"
     );
+}
+
+#[test]
+fn two_agents_run_from_the_main_binary_with_their_log() {
+    let out = fresh_dir("cooperative");
+    let o = tpik(&[
+        "--scenario",
+        "cooperative_transport",
+        "--duration",
+        "3",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = text(&o.stdout);
+    // 3 s is too short to arrive: it ran, and failed its goal
+    assert_eq!(o.status.code(), Some(1), "{stdout}{}", text(&o.stderr));
+    assert!(stdout.contains("not arrived"), "{stdout}");
+    assert!(stdout.contains("internal wrench (RMS)"), "{stdout}");
+    assert!(stdout.contains("link: 60 messages sent"), "{stdout}");
+    let log = out.join("cooperative_transport.mcap");
+    assert!(std::fs::metadata(&log).unwrap().len() > 10_000);
+    let refused = tpik(&[
+        "--scenario",
+        "cooperative_transport",
+        "--log-format",
+        "ros2",
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(text(&refused.stderr).contains("Foxglove"));
 }
