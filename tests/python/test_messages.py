@@ -47,6 +47,6 @@ def test_shapes_are_printed_as_numpy_prints_them():
 
 def test_scenario_errors_name_lists_and_toml_kinds():
     text = message(lambda: tpik.sim.run_scenario("nope"))
-    assert "(trident, station_keeping, dual_arm_transport)" in text
+    assert "(trident, station_keeping, dual_arm_transport, cooperative_transport)" in text
     text = message(lambda: tpik.sim.run_scenario("trident", current=1))
     assert "expected a table of fields" in text and "Spec" not in text
