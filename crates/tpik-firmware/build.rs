@@ -450,6 +450,22 @@ fn stack<const N: usize>(
                     pose(relative),
                     lit(*gain)
                 ),
+                TaskConfig::HeldObject {
+                    frame: f,
+                    grasp,
+                    goal: g,
+                    gain,
+                    max_speed,
+                    max_rate,
+                } => format!(
+                    "HeldObject(HeldObject::new(model, {}, {}, {}, T::lit({}), T::lit({}), T::lit({}))?)",
+                    frame(f),
+                    pose(grasp),
+                    goal(g),
+                    lit(*gain),
+                    lit(*max_speed),
+                    lit(*max_rate)
+                ),
             };
             writeln!(w, "    c.add_task(l, AnyTask::{t})?;").unwrap();
         }

@@ -40,7 +40,8 @@ pub mod support {
     pub use tpik_core::model::{JointKind, Limits, ManipulabilityRows, Model};
     pub use tpik_core::tasks::{
         Altitude, AnyTask, ArmPosture, CameraCentering, Closure, FrameOrientation, FramePosition,
-        Goal, HorizontalDistance, JointLimits, ManipulabilityTask, Tilt, VehicleHeading,
+        Goal, HeldObject, HorizontalDistance, JointLimits, ManipulabilityTask, Tilt,
+        VehicleHeading,
     };
     pub use tpik_core::{Controller, Params, Real, Result};
 
