@@ -233,13 +233,7 @@ impl<const N: usize> AnyController for TypedController<N> {
         time: f64,
         y: &mut [f64],
     ) -> Result<StepInfo, AnyError> {
-        if y.len() != N {
-            return Err(AnyError::Length {
-                what: "y",
-                expected: N,
-                got: y.len(),
-            });
-        }
+        check_y::<N>(y)?;
         let out = self.controller.step(&Input {
             q,
             vehicle,
@@ -247,13 +241,7 @@ impl<const N: usize> AnyController for TypedController<N> {
             vehicle_velocity: vehicle_velocity.map(|v| Vector6::from_column_slice(&v)),
             time,
         })?;
-        y.copy_from_slice(out.y.as_slice());
-        let mut vehicle_reference = [0.0; 6];
-        vehicle_reference.copy_from_slice(out.vehicle_reference.as_slice());
-        Ok(StepInfo {
-            vehicle_reference,
-            coordinated: out.coordinated,
-        })
+        Ok(answer(out, y))
     }
 
     fn set_action(&mut self, action: usize, now: f64) -> Result<(), AnyError> {
@@ -309,16 +297,22 @@ impl<const N: usize> AnyController for TypedController<N> {
             velocity,
             vehicle_velocity.map(|v| Vector6::from_column_slice(&v)),
         )?;
-        y.copy_from_slice(out.y.as_slice());
-        let mut vehicle_reference = [0.0; 6];
-        vehicle_reference.copy_from_slice(out.vehicle_reference.as_slice());
-        Ok(StepInfo {
-            vehicle_reference,
-            coordinated: out.coordinated,
-        })
+        Ok(answer(out, y))
     }
 }
 
+/// `y` and the step's info from a controller's output.
+fn answer<const N: usize>(out: &crate::controller::Output<f64, N>, y: &mut [f64]) -> StepInfo {
+    y.copy_from_slice(out.y.as_slice());
+    let mut vehicle_reference = [0.0; 6];
+    vehicle_reference.copy_from_slice(out.vehicle_reference.as_slice());
+    StepInfo {
+        vehicle_reference,
+        coordinated: out.coordinated,
+    }
+}
+
+/// `y`'s length against the robot's.
 fn check_y<const N: usize>(y: &[f64]) -> Result<(), AnyError> {
     if y.len() != N {
         return Err(AnyError::Length {

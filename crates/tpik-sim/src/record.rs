@@ -56,7 +56,7 @@ pub const SERIES: &[(&str, &str, SeriesKind)] = &[
 
 /// A field name protobuf and ROS 2 take: a lowercase letter, then lowercase letters, digits
 /// and `_` (another character becomes `_`; a name not starting with a letter gets an `f`).
-fn field(name: &str) -> String {
+pub(crate) fn field(name: &str) -> String {
     let out: String = name
         .chars()
         .map(|c| {
@@ -74,8 +74,24 @@ fn field(name: &str) -> String {
     }
 }
 
-/// One field per task: its type, numbered when a type repeats.
-fn task_fields(names: &[String]) -> Vec<String> {
+/// A robot's body in the log's scene, under the frame id `frame`.
+pub(crate) fn body(frame: String, b: &crate::multibody::Body) -> Body {
+    Body {
+        frame,
+        visuals: b
+            .visuals
+            .iter()
+            .map(|(s, origin, color)| Visual {
+                geometry: *s,
+                origin: *origin,
+                color: *color,
+            })
+            .collect(),
+    }
+}
+
+/// One field per task, numbered when a type repeats.
+pub(crate) fn task_fields(names: &[String]) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for n in names {
         let kind = field(n.rsplit(": ").next().unwrap_or(n));
@@ -107,18 +123,7 @@ impl Logger {
             .robot
             .bodies
             .iter()
-            .map(|b| Body {
-                frame: b.name.clone(),
-                visuals: b
-                    .visuals
-                    .iter()
-                    .map(|(s, origin, color)| Visual {
-                        geometry: *s,
-                        origin: *origin,
-                        color: *color,
-                    })
-                    .collect(),
-            })
+            .map(|b| body(b.name.clone(), b))
             .collect();
         let payload = plant.payload.as_ref();
         if let Some(p) = payload {

@@ -111,7 +111,8 @@ struct Periods {
     log: u64,
 }
 
-fn period(physics: f64, rate: f64) -> u64 {
+/// Steps of the `physics` rate per step of `rate` (at least one).
+pub(crate) fn period(physics: f64, rate: f64) -> u64 {
     ((physics / rate).round() as u64).max(1)
 }
 

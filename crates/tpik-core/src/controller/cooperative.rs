@@ -49,10 +49,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
             object: &input.object,
         };
         self.object_rotation = task.object_pose(&ctx).rotation;
-        let mut order = [0usize; L];
-        for (i, o) in order.iter_mut().enumerate() {
-            *o = i;
-        }
+        let order: [usize; L] = core::array::from_fn(|i| i);
         // the levels below the object's act in its null space: they cannot change J_o ẏ
         let mut q = SMatrix::<T, N, N>::identity();
         let y = solve(

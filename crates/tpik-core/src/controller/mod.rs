@@ -406,10 +406,7 @@ impl<T: Real, const N: usize, const F: usize, const L: usize, const R: usize, co
     pub fn step(&mut self, input: &Input<'_, T>) -> Result<&Output<T, N>> {
         self.ramps = self.prepare(input)?;
         self.local_level = None;
-        let mut order = [0usize; L];
-        for (i, o) in order.iter_mut().enumerate() {
-            *o = i;
-        }
+        let order: [usize; L] = core::array::from_fn(|i| i);
         self.finish(input.vehicle_velocity, &order[..self.level_count])
     }
 

@@ -263,7 +263,16 @@ impl<T: Real> Cooperation<T> {
     /// The agent's message for its non-cooperative solve at `time`, kept to pair with the
     /// peer's of the same time: call it for each message that goes on the link.
     pub fn message(&mut self, local: &Local<T>, time: T) -> Message<T> {
-        let m = Message {
+        let m = self.own_message(local, time);
+        self.seq = self.seq.wrapping_add(1);
+        self.own[self.next] = Some(m);
+        self.next = (self.next + 1) % HISTORY;
+        m
+    }
+
+    /// This agent's message for `local` at `time`, numbered as the next one.
+    fn own_message(&self, local: &Local<T>, time: T) -> Message<T> {
+        Message {
             agent: self.agent,
             seq: self.seq,
             time,
@@ -272,11 +281,7 @@ impl<T: Real> Cooperation<T> {
             weight: weight(self.policy.mu0, &local.desired, &local.velocity),
             hold: self.hold,
             hearing: self.hearing,
-        };
-        self.seq = self.seq.wrapping_add(1);
-        self.own[self.next] = Some(m);
-        self.next = (self.next + 1) % HISTORY;
-        m
+        }
     }
 
     /// A message from the peer: checked, and kept if newer than the one kept. An old one (a
@@ -325,19 +330,7 @@ impl<T: Real> Cooperation<T> {
                 let age = now - peer.time;
                 let (mine, paired) = match self.own.iter().flatten().find(|m| m.time == peer.time) {
                     Some(m) => (*m, true),
-                    None => (
-                        Message {
-                            agent: self.agent,
-                            seq: self.seq,
-                            time: now,
-                            velocity: local.velocity,
-                            feasible: local.feasible,
-                            weight: weight(p.mu0, &local.desired, &local.velocity),
-                            hold: self.hold,
-                            hearing: self.hearing,
-                        },
-                        false,
-                    ),
+                    None => (self.own_message(local, now), false),
                 };
                 // the same arithmetic in the same order on both agents: agent 0's first
                 let (a, b) = if self.agent == 0 {

@@ -38,6 +38,7 @@ use crate::noise::Noise;
 use crate::plant::{PayloadConfig, drift};
 use crate::scenario::{CooperationSpec, Scenario};
 use crate::sensors::{Encoders, Navigation};
+use crate::simulation::period;
 use crate::water::{Current, HydroFile, Water};
 
 /// Noise streams: each random process its own.
@@ -184,10 +185,6 @@ struct Periods {
     log: u64,
     /// Control steps per link message.
     link: u64,
-}
-
-fn period(fast: f64, slow: f64) -> u64 {
-    ((fast / slow).round() as u64).max(1)
 }
 
 fn core(e: tpik_core::Error) -> SimError {
@@ -599,10 +596,9 @@ impl CooperativeSimulation {
     }
 
     /// Runs the scenario to its end (or until the object has been held on its goal, with
-    /// `stop_when_done`), logging to `log` if given (the Foxglove MCAP: [`record`]'s
-    /// channels). On an error the run so far comes with it, and the log is a valid file.
-    ///
-    /// [`record`]: self
+    /// `stop_when_done`), logging to `log` if given (a Foxglove MCAP: both robots, the object
+    /// and its goal, each agent's series, every link message). On an error the run so far
+    /// comes with it, and the log is a valid file.
     pub fn run(mut self, log: Option<&Path>) -> Result<CoopRun, (SimError, Box<CoopRun>)> {
         let robot = &self.fleet.members[0].robot;
         let mut run = CoopRun {

@@ -12,6 +12,7 @@ use tpik_core::coop::Message;
 use super::{CoopSample, CooperativeSimulation};
 use crate::error::SimError;
 use crate::log::{Body, Geometry, Log, LogOptions, Scene, SeriesGroup, SeriesKind, Visual};
+use crate::record::{body, field, task_fields};
 
 /// The agents' names in the log.
 pub const AGENTS: [&str; 2] = ["a", "b"];
@@ -20,13 +21,6 @@ const TWIST: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
 
 fn names(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
-}
-
-/// A field name from a task or joint name: letters, digits and `_`.
-fn field(name: &str) -> String {
-    name.chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect()
 }
 
 fn group(topic: String, schema: &str, fields: Vec<String>, kind: SeriesKind) -> SeriesGroup {
@@ -56,20 +50,12 @@ impl CoopLogger {
         let fleet = sim.fleet();
         let mut bodies = Vec::new();
         for (k, m) in fleet.members.iter().enumerate() {
-            bodies.extend(m.robot.bodies.iter().map(|b| {
-                Body {
-                    frame: format!("{}/{}", AGENTS[k], b.name),
-                    visuals: b
-                        .visuals
-                        .iter()
-                        .map(|(s, origin, color)| Visual {
-                            geometry: *s,
-                            origin: *origin,
-                            color: *color,
-                        })
-                        .collect(),
-                }
-            }));
+            bodies.extend(
+                m.robot
+                    .bodies
+                    .iter()
+                    .map(|b| body(format!("{}/{}", AGENTS[k], b.name), b)),
+            );
         }
         bodies.push(Body {
             frame: "payload".into(),
@@ -92,7 +78,7 @@ impl CoopLogger {
             }],
         });
         let joints: Vec<String> = sim.names.joints.iter().map(|j| field(j)).collect();
-        let tasks: Vec<String> = sim.task_names.iter().map(|t| field(t)).collect();
+        let tasks = task_fields(&sim.task_names);
         let mut series = Vec::new();
         for a in AGENTS {
             let mut cooperation = names(&["hold", "peer_age"]);
