@@ -66,23 +66,34 @@ struct Args {
     set: Vec<(String, toml::Value)>,
     /// Hardware in the loop: take the velocity reference from the `tpik-rt` loop at this
     /// address (e.g. 127.0.0.1:47400, its default) instead of the in-process controller; start
-    /// it with the scenario's model and stack (and `--action` if the stack has actions).
+    /// it with the scenario's model and stack (and `--action` if the stack has actions). A
+    /// cooperative scenario takes it twice, one loop per agent (each `tpik-rt --agent`, with
+    /// its stack from --agent-stacks and `--coop-peer` the --hil-link address).
     #[arg(long, value_name = "ADDR")]
-    hil: Option<std::net::SocketAddr>,
-    /// Hardware in the loop: the local address, the loop's `--peer`.
+    hil: Vec<std::net::SocketAddr>,
+    /// Hardware in the loop: the local address, the loop's `--peer` (default 127.0.0.1:47401;
+    /// cooperating, one per agent: 127.0.0.1:47401 and 127.0.0.1:47403).
+    #[arg(long, value_name = "ADDR", requires = "hil")]
+    hil_bind: Vec<std::net::SocketAddr>,
+    /// Hardware in the loop, cooperating: the simulated acoustic link's address, both
+    /// agents' `--coop-peer`.
     #[arg(
         long,
         value_name = "ADDR",
-        default_value = "127.0.0.1:47401",
+        default_value = "127.0.0.1:47420",
         requires = "hil"
     )]
-    hil_bind: std::net::SocketAddr,
+    hil_link: std::net::SocketAddr,
+    /// A cooperative scenario: write each agent's stack (its grasp and overrides applied)
+    /// into DIR as a.toml and b.toml, to start its `tpik-rt --agent` loop with, and exit.
+    #[arg(long, value_name = "DIR")]
+    agent_stacks: Option<PathBuf>,
     /// Hardware in the loop: how long to wait for each answer of the loop (s) before the
     /// run stops with an error.
     #[arg(long, value_name = "SECONDS", default_value_t = 1.0, requires = "hil")]
     hil_timeout: f64,
     /// Run the kinematic grasp instead (no dynamics) and print its activation table.
-    #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set", "hil"])]
+    #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set", "hil", "agent_stacks"])]
     kinematic: bool,
     /// Kinematic grasp: the robot model.
     #[arg(long, default_value = "urdf/trident.urdf", requires = "kinematic")]
@@ -332,13 +343,45 @@ fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
         eprintln!("tpik: {message}");
         ExitCode::from(2)
     };
-    if args.hil.is_some() || args.live.is_some() || args.log_format != LogFormat::Foxglove {
-        return error(&"a cooperative scenario runs in process, logged to a Foxglove MCAP");
+    if args.live.is_some() || args.log_format != LogFormat::Foxglove {
+        return error(&"a cooperative scenario is logged to a Foxglove MCAP, not shown live");
     }
-    let sim = match tpik::sim::cooperative::CooperativeSimulation::new(scenario.clone()) {
+    let mut sim = match tpik::sim::cooperative::CooperativeSimulation::new(scenario.clone()) {
         Ok(s) => s,
         Err(e) => return error(&e),
     };
+    if let Some(dir) = &args.agent_stacks {
+        let written = std::fs::create_dir_all(dir).and_then(|()| {
+            for (k, name) in ["a", "b"].iter().enumerate() {
+                let path = dir.join(format!("{name}.toml"));
+                let text = sim.agent_stack(k).unwrap_or_default();
+                std::fs::write(
+                    &path,
+                    format!(
+                        "# agent {name} of scenario {}: its stack, written by tpik --agent-stacks\n{text}",
+                        scenario.name
+                    ),
+                )?;
+                println!("agent {name}: {}", path.display());
+            }
+            Ok(())
+        });
+        return match written {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => error(&format!("--agent-stacks {}: {e}", dir.display())),
+        };
+    }
+    if !args.hil.is_empty() {
+        match remote_agents(args) {
+            Ok((agents, relay)) => sim.drive_remotely(agents, relay),
+            Err(e) => return error(&e),
+        }
+        println!(
+            "tpik: the agents' controllers are the tpik-rt loops at {} and {}, their link \
+             the relay at {} (hardware in the loop)",
+            args.hil[0], args.hil[1], args.hil_link
+        );
+    }
     println!(
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description
@@ -397,6 +440,42 @@ fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
     }
 }
 
+/// The simulator's addresses in hardware in the loop, by default: agent a's (alone) and b's.
+const DEFAULT_HIL_BIND: [std::net::SocketAddr; 2] = [
+    std::net::SocketAddr::new(std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST), 47401),
+    std::net::SocketAddr::new(std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST), 47403),
+];
+
+fn hil_timeout(args: &Args) -> Result<Duration, String> {
+    match Duration::try_from_secs_f64(args.hil_timeout) {
+        Ok(d) if !d.is_zero() => Ok(d),
+        _ => Err(format!(
+            "--hil-timeout {}: expected a positive number of seconds",
+            args.hil_timeout
+        )),
+    }
+}
+
+/// Hardware in the loop for two agents: a client of each loop, and the link's relay.
+fn remote_agents(
+    args: &Args,
+) -> Result<([Remote; 2], tpik::sim::remote::Relay), Box<dyn std::error::Error>> {
+    let wait = hil_timeout(args)?;
+    let [a, b] = args.hil[..] else {
+        return Err("--hil: a cooperative scenario takes two loops (--hil A --hil B)".into());
+    };
+    let binds = match args.hil_bind[..] {
+        [] => DEFAULT_HIL_BIND,
+        [x, y] => [x, y],
+        _ => return Err("--hil-bind: one per agent (two), or none for the defaults".into()),
+    };
+    let agents = [
+        Remote::connect(binds[0], a, wait)?,
+        Remote::connect(binds[1], b, wait)?,
+    ];
+    Ok((agents, tpik::sim::remote::Relay::bind(args.hil_link)?))
+}
+
 fn simulate(args: &Args) -> ExitCode {
     let error = |message: &dyn std::fmt::Display| {
         eprintln!("tpik: {message}");
@@ -417,17 +496,23 @@ fn simulate(args: &Args) -> ExitCode {
         Ok(s) => s,
         Err(e) => return error(&e),
     };
-    if let Some(server) = args.hil {
-        let wait = match Duration::try_from_secs_f64(args.hil_timeout) {
-            Ok(d) if !d.is_zero() => d,
-            _ => {
-                return error(&format!(
-                    "--hil-timeout {}: expected a positive number of seconds",
-                    args.hil_timeout
-                ));
-            }
+    if args.agent_stacks.is_some() {
+        return error(&"--agent-stacks: the scenario is not a cooperative one");
+    }
+    if let Some(&server) = args.hil.first() {
+        if args.hil.len() > 1 || args.hil_bind.len() > 1 {
+            return error(&"--hil: one loop for a scenario of one robot");
+        }
+        let wait = match hil_timeout(args) {
+            Ok(w) => w,
+            Err(e) => return error(&e),
         };
-        match Remote::connect(args.hil_bind, server, wait) {
+        let bind = args
+            .hil_bind
+            .first()
+            .copied()
+            .unwrap_or(DEFAULT_HIL_BIND[0]);
+        match Remote::connect(bind, server, wait) {
             Ok(r) => sim.drive_remotely(r),
             Err(e) => return error(&e),
         }

@@ -212,21 +212,25 @@ impl Client {
     /// from it when `answers == state.sequence` and the reason is `Ok`, else the reason says
     /// why not. Older commands, and those of other sessions, are dropped.
     pub fn exchange(&mut self, state: &State, timeout: Duration) -> Result<Command, ClientError> {
-        let t0 = Instant::now();
         self.send(state)?;
+        self.answer(state.sequence, timeout)
+    }
+
+    /// Waits (at most `timeout`) for the first command of this session that has seen the
+    /// state numbered `sequence`, sent before: [`exchange`](Self::exchange)'s second half,
+    /// for a client that sends to several loops before waiting for them.
+    pub fn answer(&mut self, sequence: u64, timeout: Duration) -> Result<Command, ClientError> {
+        let t0 = Instant::now();
         loop {
             let waited = t0.elapsed();
             let left = timeout.saturating_sub(waited);
             match self.recv(left)? {
-                Some(c) if c.session == self.session.get() && c.received >= state.sequence => {
+                Some(c) if c.session == self.session.get() && c.received >= sequence => {
                     return Ok(c);
                 }
                 Some(_) => {}
                 None => {
-                    return Err(ClientError::Timeout {
-                        sequence: state.sequence,
-                        waited,
-                    });
+                    return Err(ClientError::Timeout { sequence, waited });
                 }
             }
         }

@@ -10,6 +10,8 @@
 //! - [`runtime`]: the loop ([`runtime::Runtime`]) and its configuration; it follows one
 //!   session of the robot at a time, so a robot that restarts is answered again.
 //! - [`client`]: a blocking client for the robot's side.
+//! - [`coop`]: the loop as one of two cooperating agents (`--agent`): the policy's two
+//!   solves per state, coordination messages to and from the peer.
 //! - [`report`]: timing (p50, p99, max, overruns), counters and memory, as text and JSON.
 //! - `live` (feature `live`, default): the telemetry served to Foxglove over a WebSocket,
 //!   handed from the loop through a wait-free ring.
@@ -22,6 +24,7 @@
 
 pub mod alloc;
 pub mod client;
+pub mod coop;
 pub mod histogram;
 #[cfg(feature = "live")]
 pub mod live;
@@ -34,6 +37,7 @@ pub mod sys;
 pub mod timing;
 
 pub use client::{Client, ClientError};
+pub use coop::CoopConfig;
 pub use protocol::{Command, Reason, State};
 pub use report::{Counters, Report};
 pub use runtime::{Config, Runtime, StartError};

@@ -10,10 +10,11 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Parser;
+use tpik_core::coop::Policy;
 use tpik_rt::live::Server;
 use tpik_rt::report::{self, Kind, Printer};
 use tpik_rt::runtime::{DEFAULT_BIND, DEFAULT_PEER};
-use tpik_rt::{Config, Report, Runtime, alloc, sys};
+use tpik_rt::{Config, CoopConfig, Report, Runtime, alloc, sys};
 
 #[global_allocator]
 static ALLOCATOR: alloc::Counting = alloc::Counting;
@@ -65,6 +66,35 @@ struct Args {
     /// (needs CAP_SYS_NICE and CAP_IPC_LOCK; an error if refused).
     #[arg(long, value_name = "PRIORITY", value_parser = clap::value_parser!(i32).range(1..=99))]
     realtime_priority: Option<i32>,
+    /// Cooperate as this agent of two carrying one object (`a` or `b`): each state is
+    /// answered with the policy's two solves, coordination messages going to --coop-peer
+    /// (PROTOCOL.md, Coordination). The stack needs a level named --object-level.
+    #[arg(long, value_name = "AGENT", value_parser = agent_value)]
+    agent: Option<u8>,
+    /// Cooperating: the address coordination messages come in on.
+    #[arg(long, value_name = "ADDR", requires = "agent")]
+    coop_bind: Option<SocketAddr>,
+    /// Cooperating: where they go, and the only address they are taken from (the peer's
+    /// --coop-bind, or the acoustic modem's).
+    #[arg(long, value_name = "ADDR", requires = "agent")]
+    coop_peer: Option<SocketAddr>,
+    /// Cooperating: coordination messages per second (of the states' clock).
+    #[arg(long, value_name = "HZ", default_value_t = 10.0, value_parser = positive, requires = "agent")]
+    coop_rate: f64,
+    /// Cooperating: the stack's level of the object's velocity.
+    #[arg(
+        long,
+        value_name = "NAME",
+        default_value = "object",
+        requires = "agent"
+    )]
+    object_level: String,
+    /// Cooperating: hold once the peer's newest message is older than this (s).
+    #[arg(long, value_name = "SECONDS", value_parser = positive, requires = "agent")]
+    stale_after: Option<f64>,
+    /// Cooperating: the hold's ramp to zero, or back (s).
+    #[arg(long, value_name = "SECONDS", value_parser = positive, requires = "agent")]
+    hold_time: Option<f64>,
     /// Serve the loop's timing, counters, activations and y to Foxglove on a WebSocket at
     /// ADDR (default 127.0.0.1:8766), from a thread beside the loop.
     #[arg(
@@ -106,12 +136,43 @@ fn non_negative(s: &str) -> Result<f64, String> {
     }
 }
 
+fn agent_value(s: &str) -> Result<u8, String> {
+    match s.trim() {
+        "a" | "0" => Ok(0),
+        "b" | "1" => Ok(1),
+        _ => Err(format!("`{s}`: an agent is `a` or `b`")),
+    }
+}
+
+/// `--agent` and its flags, checked.
+fn cooperation(args: &Args) -> Result<Option<CoopConfig>, Box<dyn Error>> {
+    let Some(agent) = args.agent else {
+        return Ok(None);
+    };
+    let (Some(bind), Some(peer)) = (args.coop_bind, args.coop_peer) else {
+        return Err("--agent needs --coop-bind and --coop-peer".into());
+    };
+    let mut c = CoopConfig::new(agent, bind, peer)?;
+    c.rate = args.coop_rate;
+    c.object_level = args.object_level.clone();
+    let p = c.policy;
+    c.policy = Policy::new(
+        p.mu0,
+        p.regularization,
+        args.stale_after.unwrap_or(p.stale_after),
+        args.hold_time.unwrap_or(p.hold_time),
+        p.smoothing,
+    )?;
+    Ok(Some(c))
+}
+
 fn seconds(s: f64) -> Duration {
     Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX)
 }
 
 fn run(args: Args) -> Result<(), Box<dyn Error>> {
     let stop = sys::stop_on_signals().map_err(|e| format!("signal handlers: {e}"))?;
+    let cooperation = cooperation(&args)?;
     let config = Config {
         model: args.model,
         stack: args.stack,
@@ -125,6 +186,7 @@ fn run(args: Args) -> Result<(), Box<dyn Error>> {
         spin: Duration::from_micros(args.spin_us),
         coordination: !args.no_coordination,
         action: args.action,
+        cooperation,
     };
     let mut runtime = Runtime::new(config)?;
     let cfg = runtime.config();
@@ -137,9 +199,26 @@ fn run(args: Args) -> Result<(), Box<dyn Error>> {
         cfg.rate,
         cfg.peer
     );
+    let agent = match (runtime.coop_addr(), &cfg.cooperation) {
+        (Some(addr), Some(c)) => {
+            let addr = addr?;
+            eprintln!(
+                "tpik-rt: agent {} of two, coordination on {addr}, peer {}, {} Hz",
+                ["a", "b"][usize::from(c.agent)],
+                c.peer,
+                c.rate
+            );
+            format!(
+                ",\"agent\":\"{}\",\"coop_bind\":\"{addr}\",\"coop_peer\":\"{}\"",
+                ["a", "b"][usize::from(c.agent)],
+                c.peer
+            )
+        }
+        _ => String::new(),
+    };
     // the first line also sets stdout's buffer up, before the loop
     println!(
-        "{{\"tpik_rt\":\"start\",\"rate_hz\":{},\"dof\":{},\"bind\":\"{bound}\",\"peer\":\"{}\"}}",
+        "{{\"tpik_rt\":\"start\",\"rate_hz\":{},\"dof\":{},\"bind\":\"{bound}\",\"peer\":\"{}\"{agent}}}",
         cfg.rate,
         runtime.dof(),
         cfg.peer

@@ -7,6 +7,8 @@
 //!   with its time stamp.
 //! - [`Command`]: the loop to the robot: `y` (or zeros flagged unsafe, with a [`Reason`]),
 //!   the session and sequence number of the state it answers, the step's compute time.
+//! - [`Coordination`]: one cooperating agent to the other (`tpik_core::coop`): its object
+//!   velocity, its feasible projector, its weight and hold, at the link's rate.
 //!
 //! No heap, `core` only (plus nalgebra's types at the edges): a client or a microcontroller
 //! can use it as is. Decoding never panics on any input (property-tested on arbitrary bytes)
@@ -15,7 +17,8 @@
 
 use core::fmt;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector6};
+use tpik_core::coop::Message;
 
 /// The protocol version both messages carry; any other is rejected. Version 2 added the
 /// session (a state's bytes 28-31, a command's 104-107).
@@ -36,6 +39,10 @@ pub const STATE_MAX: usize = STATE_HEADER + 8 * MAX_JOINTS;
 pub const COMMAND_HEADER: usize = 112;
 /// The largest command message (20 entries of `y`).
 pub const COMMAND_MAX: usize = COMMAND_HEADER + 8 * MAX_DOF;
+/// The first four bytes of a coordination message (agent to agent).
+pub const COORDINATION_MAGIC: [u8; 4] = *b"TPKA";
+/// A coordination message's length (fixed).
+pub const COORDINATION_LEN: usize = 256;
 /// How far a quaternion's norm may be from 1.
 pub const UNIT_TOLERANCE: f64 = 1e-6;
 
@@ -63,6 +70,14 @@ pub mod command_flags {
     pub const COORDINATED: u16 = 1 << 2;
     /// Every defined bit.
     pub const ALL: u16 = UNSAFE | FRESH | COORDINATED;
+}
+
+/// Bits of a coordination message's `flags` field.
+pub mod coordination_flags {
+    /// The sender hears its peer (its newest message from it is fresh).
+    pub const HEARING: u16 = 1 << 0;
+    /// Every defined bit.
+    pub const ALL: u16 = HEARING;
 }
 
 /// Why a command is what it is: [`Reason::Ok`], or why it is the zero (safe) command.
@@ -300,6 +315,16 @@ pub enum Field {
     VehicleReference,
     /// `y`.
     Y,
+    /// A coordination message's sender (0 or 1).
+    Agent,
+    /// A coordination message's object velocity `ẋᵢ`.
+    ObjectVelocity,
+    /// A coordination message's projector `Hᵢ` (its 21 numbers).
+    Feasible,
+    /// A coordination message's weight `μᵢ`.
+    Weight,
+    /// A coordination message's hold factor.
+    Hold,
 }
 
 /// Why bytes are not a message.
@@ -345,6 +370,9 @@ pub enum DecodeErrorKind {
     /// A command whose unsafe flag disagrees with its reason, or unsafe with non-zero
     /// velocities.
     Inconsistent,
+    /// A coordination message's field outside its range: an agent other than 0 or 1, a
+    /// projector's diagonal outside `[0, 1]`, a negative weight, a hold outside `[0, 1]`.
+    OutOfRange(Field),
 }
 
 /// Why bytes are not a message, with the session and sequence number when the fixed part
@@ -404,6 +432,7 @@ impl fmt::Display for DecodeError {
             DecodeErrorKind::Inconsistent => {
                 f.write_str("unsafe flag, reason and velocities disagree")
             }
+            DecodeErrorKind::OutOfRange(field) => write!(f, "{field:?} out of its range"),
         }?;
         if let Some(s) = self.sequence {
             write!(f, " (sequence {s}")?;
@@ -958,6 +987,127 @@ impl Command {
             dof,
             y,
         })
+    }
+}
+
+// Coordination offsets (PROTOCOL.md).
+const A_FLAGS: usize = 6;
+const A_AGENT: usize = 8;
+const A_RESERVED: usize = 9;
+const A_SEQUENCE: usize = 12;
+const A_TIME: usize = 16;
+const A_VELOCITY: usize = 24;
+const A_FEASIBLE: usize = 72;
+const A_WEIGHT: usize = 240;
+const A_HOLD: usize = 248;
+
+/// One agent's coordination message to its peer (`tpik_core::coop::Message`): `ẋᵢ`, `Hᵢ`
+/// (its upper triangle), `μᵢ`, its hold factor and whether it hears its peer, stamped with
+/// the time of the non-cooperative solve (the agents' shared clock).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coordination(pub Message<f64>);
+
+impl Coordination {
+    /// Writes the message into `buf`; returns its length, [`COORDINATION_LEN`].
+    pub fn encode(&self, buf: &mut [u8]) -> Result<usize, EncodeError> {
+        if buf.len() < COORDINATION_LEN {
+            return Err(EncodeError::Buffer {
+                needed: COORDINATION_LEN,
+                got: buf.len(),
+            });
+        }
+        let m = &self.0;
+        let b = &mut buf[..COORDINATION_LEN];
+        b.fill(0);
+        put(b, 0, &COORDINATION_MAGIC);
+        put(b, 4, &VERSION.to_le_bytes());
+        let flags = if m.hearing {
+            coordination_flags::HEARING
+        } else {
+            0
+        };
+        put(b, A_FLAGS, &flags.to_le_bytes());
+        put(b, A_AGENT, &[m.agent]);
+        put(b, A_SEQUENCE, &m.seq.to_le_bytes());
+        put(b, A_TIME, &m.time.to_le_bytes());
+        put_f64s(b, A_VELOCITY, m.velocity.as_slice());
+        put_f64s(b, A_FEASIBLE, &m.packed());
+        put(b, A_WEIGHT, &m.weight.to_le_bytes());
+        put(b, A_HOLD, &m.hold.to_le_bytes());
+        Ok(COORDINATION_LEN)
+    }
+
+    /// The message in a fixed buffer.
+    pub fn to_bytes(&self) -> Encoded<COORDINATION_LEN> {
+        let mut buf = [0; COORDINATION_LEN];
+        let len = self.encode(&mut buf).unwrap_or(0);
+        Encoded { buf, len }
+    }
+
+    /// Reads a coordination message: every check of PROTOCOL.md, in its order (those of a
+    /// state: magic, version, length, flags, reserved bytes, finite numbers; then the
+    /// ranges `tpik_core::coop::Message::check` asks for).
+    pub fn decode(b: &[u8]) -> Result<Self, DecodeError> {
+        check_header(b, COORDINATION_MAGIC, COORDINATION_LEN)?;
+        let flags = get_u16(b, A_FLAGS);
+        if flags & !coordination_flags::ALL != 0 {
+            return Err(DecodeError::header(DecodeErrorKind::Flags(flags)));
+        }
+        if b[A_RESERVED..A_SEQUENCE].iter().any(|&x| x != 0) {
+            return Err(DecodeError::header(DecodeErrorKind::Reserved));
+        }
+        if b.len() > COORDINATION_LEN {
+            return Err(DecodeError::header(DecodeErrorKind::Length {
+                len: b.len(),
+                expected: COORDINATION_LEN,
+            }));
+        }
+        let seq = get_u32(b, A_SEQUENCE);
+        let fail = |kind| DecodeError {
+            kind,
+            sequence: Some(u64::from(seq)),
+            session: None,
+        };
+        let agent = b[A_AGENT];
+        if agent > 1 {
+            return Err(fail(DecodeErrorKind::OutOfRange(Field::Agent)));
+        }
+        let time = get_f64(b, A_TIME);
+        let velocity: [f64; 6] = get_f64s(b, A_VELOCITY);
+        let packed: [f64; 21] = get_f64s(b, A_FEASIBLE);
+        let weight = get_f64(b, A_WEIGHT);
+        let hold = get_f64(b, A_HOLD);
+        for (field, values) in [
+            (Field::Time, core::slice::from_ref(&time)),
+            (Field::ObjectVelocity, &velocity[..]),
+            (Field::Feasible, &packed[..]),
+            (Field::Weight, core::slice::from_ref(&weight)),
+            (Field::Hold, core::slice::from_ref(&hold)),
+        ] {
+            if let Some(index) = first_non_finite(values) {
+                return Err(fail(DecodeErrorKind::NonFinite { field, index }));
+            }
+        }
+        let message = Message {
+            agent,
+            seq,
+            time,
+            velocity: Vector6::from(velocity),
+            feasible: Message::unpack(&packed),
+            weight,
+            hold,
+            hearing: flags & coordination_flags::HEARING != 0,
+        };
+        // what is left of the core's check once the numbers are finite and H symmetric
+        message.check().map_err(|e| {
+            let field = match e {
+                tpik_core::Error::InvalidParameter { name: "weight", .. } => Field::Weight,
+                tpik_core::Error::InvalidParameter { name: "hold", .. } => Field::Hold,
+                _ => Field::Feasible,
+            };
+            fail(DecodeErrorKind::OutOfRange(field))
+        })?;
+        Ok(Self(message))
     }
 }
 

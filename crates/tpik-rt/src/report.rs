@@ -59,6 +59,20 @@ pub struct Counters {
     pub overruns: u64,
     /// Ticks skipped because a cycle ended more than a period late.
     pub skipped: u64,
+    /// Cooperating (`--agent`): coordination messages sent to the peer.
+    pub coop_sent: u64,
+    /// Coordination messages from the peer kept (valid, newer than the last).
+    pub coop_received: u64,
+    /// Valid ones not newer than the one kept (late or duplicated), ignored.
+    pub coop_late: u64,
+    /// Rejected ones: not a coordination message of this protocol, out of range, or this
+    /// agent's own number.
+    pub coop_rejected: u64,
+    /// Datagrams on the coordination socket from any address but the peer's, ignored.
+    pub coop_foreign: u64,
+    /// Steps taken holding or ramping (the hold factor below 1: the peer not heard, or
+    /// not hearing this agent).
+    pub coop_holding: u64,
 }
 
 impl Counters {
@@ -79,7 +93,7 @@ impl Counters {
     }
 
     /// Every count but the unsafe commands by reason, named as the JSON report names it.
-    pub fn fields(&self) -> [(&'static str, u64); 21] {
+    pub fn fields(&self) -> [(&'static str, u64); 27] {
         [
             ("datagrams", self.datagrams),
             ("accepted", self.accepted),
@@ -102,6 +116,12 @@ impl Counters {
             ("recv_errors", self.recv_errors),
             ("overruns", self.overruns),
             ("skipped", self.skipped),
+            ("coop_sent", self.coop_sent),
+            ("coop_received", self.coop_received),
+            ("coop_late", self.coop_late),
+            ("coop_rejected", self.coop_rejected),
+            ("coop_foreign", self.coop_foreign),
+            ("coop_holding", self.coop_holding),
         ]
     }
 }
@@ -271,6 +291,18 @@ impl Report {
         }
         if !first {
             w.write_all(b")")?;
+        }
+        if c.coop_sent > 0 || c.coop_received > 0 {
+            write!(
+                w,
+                " | peer: sent {} received {} late {} rejected {} foreign {}, holding {} steps",
+                c.coop_sent,
+                c.coop_received,
+                c.coop_late,
+                c.coop_rejected,
+                c.coop_foreign,
+                c.coop_holding
+            )?;
         }
         write!(
             w,

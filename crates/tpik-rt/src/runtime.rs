@@ -24,6 +24,7 @@ use tpik_core::controller::MAX_TASKS;
 use tpik_core::dynamic::{self, AnyController, AnyError};
 
 use crate::alloc;
+use crate::coop::{self, CoopConfig};
 use crate::histogram::Histogram;
 use crate::protocol::{COMMAND_MAX, Command, MAX_DOF, Reason, STATE_MAX, State};
 use crate::report::{Counters, Kind, Report};
@@ -66,6 +67,9 @@ pub struct Config {
     pub coordination: bool,
     /// The stack's action to switch to (fading its levels in) at the first state.
     pub action: Option<String>,
+    /// One of two cooperating agents ([`crate::coop`]): the policy's two solves on each
+    /// state, messages to and from the peer.
+    pub cooperation: Option<CoopConfig>,
 }
 
 impl Default for Config {
@@ -83,6 +87,7 @@ impl Default for Config {
             spin: Duration::from_micros(100),
             coordination: true,
             action: None,
+            cooperation: None,
         }
     }
 }
@@ -123,6 +128,8 @@ pub enum StartError {
     Memory(io::Error),
     /// A thread of the loop's (the spare controller's).
     Thread(io::Error),
+    /// The cooperation: the object's level, the policy, the coordination socket.
+    Cooperation(String),
 }
 
 impl fmt::Display for StartError {
@@ -144,6 +151,7 @@ impl fmt::Display for StartError {
             Self::Socket { addr, error } => write!(f, "--bind {addr}: {error}"),
             Self::Memory(e) => write!(f, "/proc/self/statm: {e}"),
             Self::Thread(e) => write!(f, "a thread: {e}"),
+            Self::Cooperation(m) => f.write_str(m),
         }
     }
 }
@@ -210,6 +218,8 @@ pub struct Runtime {
     spare: Spare,
     /// The controller has stepped or switched actions since it was built.
     used: bool,
+    /// The agent's side of the cooperation, if the loop cooperates.
+    agent: Option<coop::Agent>,
     /// The stack's task names and the model's joint names, for telemetry.
     task_names: Vec<String>,
     joint_names: Vec<String>,
@@ -266,6 +276,22 @@ impl Runtime {
                     })?,
             ),
         };
+        let agent = match &config.cooperation {
+            None => None,
+            Some(cfg) => {
+                let level = stack
+                    .levels
+                    .iter()
+                    .position(|l| l.name.as_deref() == Some(cfg.object_level.as_str()))
+                    .ok_or_else(|| {
+                        StartError::Cooperation(format!(
+                            "--object-level {:?}: the stack has no level of that name",
+                            cfg.object_level
+                        ))
+                    })?;
+                Some(coop::Agent::new(cfg, level).map_err(StartError::Cooperation)?)
+            }
+        };
         let file = config.stack.display().to_string();
         let task_names = stack.task_names();
         let joint_names = names.joints.clone();
@@ -301,6 +327,7 @@ impl Runtime {
             histograms: Histograms::boxed(),
             spare,
             used: false,
+            agent,
             task_names,
             joint_names,
             #[cfg(feature = "live")]
@@ -323,6 +350,11 @@ impl Runtime {
     #[cfg(feature = "live")]
     pub fn serve(&mut self, feed: crate::live::Feed) {
         self.live = Some(feed);
+    }
+
+    /// The address the coordination socket is bound to, if the loop cooperates.
+    pub fn coop_addr(&self) -> Option<io::Result<SocketAddr>> {
+        self.agent.as_ref().map(coop::Agent::local_addr)
     }
 
     /// The address the socket is bound to (its port when `bind` asked for port 0).
@@ -537,6 +569,9 @@ impl Runtime {
                     self.used = false;
                 }
                 action = self.action;
+                if let Some(agent) = self.agent.as_mut() {
+                    agent.reset();
+                }
             }
 
             // the command: from a new state, or zero for a rejected one, or held
@@ -568,15 +603,25 @@ impl Runtime {
                         let velocity = if cfg.coordination { s.velocity } else { None };
                         let t0 = Instant::now();
                         let r = ok
-                            .then(|| {
-                                self.controller.step(
+                            .then(|| match self.agent.as_mut() {
+                                Some(agent) => agent.step(
+                                    &mut *self.controller,
                                     s.q(),
                                     s.vehicle.to_isometry(),
                                     o.pose.to_isometry(),
                                     velocity,
                                     s.timestamp,
                                     &mut y[..self.dof],
-                                )
+                                    &mut c,
+                                ),
+                                None => self.controller.step(
+                                    s.q(),
+                                    s.vehicle.to_isometry(),
+                                    o.pose.to_isometry(),
+                                    velocity,
+                                    s.timestamp,
+                                    &mut y[..self.dof],
+                                ),
                             })
                             .and_then(Result::ok)
                             .filter(|_| y[..self.dof].iter().all(|v| v.is_finite()));

@@ -299,14 +299,16 @@ pub struct PolicySpec {
 }
 
 impl Default for PolicySpec {
+    /// tpik-core's `coop::defaults`.
     fn default() -> Self {
+        use tpik_core::coop::defaults;
         Self {
-            mu0: 0.01,
-            lambda: 1e-4,
-            threshold: 1e-2,
-            stale_after: 2.0,
-            hold_time: 2.0,
-            smoothing: 0.3,
+            mu0: defaults::MU0,
+            lambda: defaults::LAMBDA,
+            threshold: defaults::THRESHOLD,
+            stale_after: defaults::STALE_AFTER,
+            hold_time: defaults::HOLD_TIME,
+            smoothing: defaults::SMOOTHING,
         }
     }
 }

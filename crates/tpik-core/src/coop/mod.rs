@@ -136,6 +136,24 @@ impl<T: Real> Message<T> {
     }
 }
 
+/// The policy's default parameters: those of the built-in `cooperative_transport` scenario
+/// (its `[cooperation.policy]`) and of `tpik-rt --agent`, tuned for a 10 Hz link with 0.2 s
+/// of latency.
+pub mod defaults {
+    /// `μ₀` of the weights.
+    pub const MU0: f64 = 0.01;
+    /// The bell's height of `C^#`'s regularization.
+    pub const LAMBDA: f64 = 1e-4;
+    /// Its support.
+    pub const THRESHOLD: f64 = 1e-2;
+    /// A peer message older than this makes the agent hold (s).
+    pub const STALE_AFTER: f64 = 2.0;
+    /// The hold's ramp (s).
+    pub const HOLD_TIME: f64 = 2.0;
+    /// The cooperative velocity's first-order filter (s).
+    pub const SMOOTHING: f64 = 0.3;
+}
+
 /// The policy's parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Policy<T> {

@@ -25,7 +25,7 @@ use std::sync::Arc;
 
 use nalgebra::{Isometry3, Vector6};
 
-use tpik_core::config::{PoseConfig, StackConfig, TaskConfig};
+use tpik_core::config::StackConfig;
 use tpik_core::coop::{Cooperation, Decision, Local, Message, Policy};
 use tpik_core::dynamic::{AnyController, AnyError, AnyRobot, JointLimits};
 use tpik_core::model::urdf::Names;
@@ -207,6 +207,19 @@ pub struct CooperativeSimulation {
     periods: Periods,
     steps: u64,
     kcl_steps: u64,
+    /// Each agent's stack as TOML: the scenario's, its overrides and its grasp applied.
+    stacks: [String; 2],
+    #[cfg(feature = "hil")]
+    remote: Option<Remotes>,
+}
+
+/// Hardware in the loop: each agent's controller a `tpik-rt --agent` loop, the link between
+/// them the relay.
+#[cfg(feature = "hil")]
+struct Remotes {
+    agents: [crate::remote::Remote; 2],
+    relay: crate::remote::Relay,
+    outbox: Vec<Message<f64>>,
 }
 
 impl CooperativeSimulation {
@@ -334,8 +347,8 @@ impl CooperativeSimulation {
             -0.5 * payload.mass_in_water * scenario.water.gravity,
         ];
         let mut agents = Vec::with_capacity(2);
-        let second = second_stack(&stack_text, &stack_file, &spec.stack_overrides)
-            .map_err(|m| bad("cooperation.stack_overrides", m))?;
+        let mut stacks = Vec::with_capacity(2);
+        let none = toml::Table::new();
         for (k, (vehicle, q)) in starts.iter().enumerate() {
             let j = robot.jacobian(holding_frame, q, vehicle)?;
             // generalized forces of the load (Jᵀ f): what the actuators must oppose
@@ -343,13 +356,13 @@ impl CooperativeSimulation {
                 .map(|c| -(0..3).map(|r| j[r * n + c] * share[r]).sum::<f64>())
                 .collect();
             let grasp = robot.pose(holding_frame, q, vehicle)?.inverse() * object_start;
-            let mut stack = if k == 0 {
-                stack.clone()
-            } else {
-                second.clone()
-            };
-            hold_the_object(&mut stack, object_level, &grasp);
-            let controller = robot.controller(&stack, &names, &stack_file)?;
+            let overrides = if k == 0 { &none } else { &spec.stack_overrides };
+            let text = agent_stack(&stack_text, overrides, object_level, &grasp)
+                .map_err(|m| bad("cooperation.stack_overrides", m))?;
+            let own: StackConfig =
+                tpik_core::config::parse(&text, &stack_file).map_err(AnyError::Config)?;
+            let controller = robot.controller(&own, &names, &stack_file)?;
+            stacks.push(text);
             let member = &fleet.members[k];
             agents.push(Agent {
                 controller,
@@ -385,6 +398,9 @@ impl CooperativeSimulation {
         let agents: [Agent; 2] = agents
             .try_into()
             .map_err(|_| bad("cooperation", "two agents".into()))?;
+        let stacks: [String; 2] = stacks
+            .try_into()
+            .map_err(|_| bad("cooperation", "two agents".into()))?;
         let r = &scenario.rates;
         let periods = Periods {
             kcl: period(r.physics, r.kcl),
@@ -409,7 +425,42 @@ impl CooperativeSimulation {
             periods,
             steps: 0,
             kcl_steps: 0,
+            stacks,
+            #[cfg(feature = "hil")]
+            remote: None,
         })
+    }
+
+    /// Agent `k`'s stack (0 or 1) as a TOML file: the scenario's stack, the second agent's
+    /// overrides applied, the held-object task holding the object where its gripper does at
+    /// the start. The stack its in-process controller is built from, and the one to start
+    /// its `tpik-rt --agent` loop with (`tpik --scenario … --agent-stacks DIR`).
+    pub fn agent_stack(&self, k: usize) -> Option<&str> {
+        self.stacks.get(k).map(String::as_str)
+    }
+
+    /// Hardware in the loop: from now on agent `k`'s controller is the `tpik-rt --agent`
+    /// loop behind `agents[k]` (started with [`agent_stack`](Self::agent_stack)`(k)` and
+    /// `--coop-peer` the relay's address), and the link between them is `relay`: the
+    /// agents' coordination messages go through it, delayed and lost as the scenario's
+    /// link says. Each control step sends both states before waiting for both answers.
+    #[cfg(feature = "hil")]
+    pub fn drive_remotely(
+        &mut self,
+        agents: [crate::remote::Remote; 2],
+        relay: crate::remote::Relay,
+    ) {
+        self.remote = Some(Remotes {
+            agents,
+            relay,
+            outbox: Vec::new(),
+        });
+    }
+
+    /// What the relay saw, in a run driven remotely.
+    #[cfg(feature = "hil")]
+    pub fn relay_counts(&self) -> Option<crate::remote::RelayCounts> {
+        self.remote.as_ref().map(|r| r.relay.counts())
     }
 
     /// The fleet.
@@ -492,6 +543,40 @@ impl CooperativeSimulation {
                 .coordination
                 .then(|| [v[0], v[1], v[2], v[3], v[4], v[5]])
         };
+        #[cfg(feature = "hil")]
+        if let Some(r) = self.remote.as_mut() {
+            // the link's arrivals go out first: an agent reads them before its next state
+            self.link.deliver(t, &mut self.inbox);
+            for (to, m) in &self.inbox {
+                r.relay.forward(*to, m)?;
+            }
+            for (a, remote) in self.agents.iter().zip(&mut r.agents) {
+                let pose = a.navigation.pose();
+                remote.send(t, a.encoders.q(), &pose, measured(a), &goal, t)?;
+            }
+            for (a, remote) in self.agents.iter_mut().zip(&mut r.agents) {
+                a.vehicle_reference = remote.answer(t, &mut a.y)?;
+            }
+            // each agent's message of this step goes on the link (sent before its answer)
+            r.relay.collect(&mut r.outbox)?;
+            for m in &r.outbox {
+                let i = usize::from(m.agent);
+                self.link.send(t, 1 - i, *m);
+                let a = &mut self.agents[i];
+                a.local = Some(Local {
+                    desired: Vector6::zeros(),
+                    velocity: m.velocity,
+                    feasible: m.feasible,
+                });
+                a.decision = Some(Decision {
+                    velocity: Vector6::zeros(),
+                    hold: m.hold,
+                    peer_age: f64::INFINITY,
+                    paired: false,
+                });
+            }
+            return Ok(());
+        }
         if !self.spec.coordinated {
             for a in &mut self.agents {
                 let v = measured(a);
@@ -664,30 +749,42 @@ impl CooperativeSimulation {
     }
 }
 
-/// The second agent's stack: the first's text with `overrides` (dotted paths) applied.
-fn second_stack(text: &str, file: &str, overrides: &toml::Table) -> Result<StackConfig, String> {
+/// An agent's stack as TOML: the scenario's `text` with `overrides` (dotted paths) applied,
+/// its held-object task at `level` holding the object at `grasp` (its pose in the gripper's
+/// frame, as the agent grasped it).
+fn agent_stack(
+    text: &str,
+    overrides: &toml::Table,
+    level: usize,
+    grasp: &Isometry3<f64>,
+) -> Result<String, String> {
     let mut table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
     for (path, value) in overrides {
         crate::scenario::set(&mut table, path, value.clone())?;
     }
-    let text = toml::to_string(&table).map_err(|e| e.to_string())?;
-    tpik_core::config::parse(&text, file).map_err(|e| e.to_string())
-}
-
-/// The stack's held-object task at `level` holds the object at `grasp` (its pose in the
-/// gripper's frame, as the agent grasped it).
-fn hold_the_object(stack: &mut StackConfig, level: usize, grasp: &Isometry3<f64>) {
-    let Some(level) = stack.levels.get_mut(level) else {
-        return;
-    };
-    for task in &mut level.tasks {
-        if let TaskConfig::HeldObject { grasp: g, .. } = task {
-            let (r, p, y) = grasp.rotation.euler_angles();
-            let t = grasp.translation.vector;
-            *g = PoseConfig {
-                xyz: [t.x, t.y, t.z],
-                rpy: [r, p, y],
-            };
+    let (r, p, y) = grasp.rotation.euler_angles();
+    let t = grasp.translation.vector;
+    let mut pose = toml::Table::new();
+    pose.insert(
+        "xyz".into(),
+        toml::Value::try_from([t.x, t.y, t.z]).map_err(|e| e.to_string())?,
+    );
+    pose.insert(
+        "rpy".into(),
+        toml::Value::try_from([r, p, y]).map_err(|e| e.to_string())?,
+    );
+    let tasks = table
+        .get_mut("level")
+        .and_then(toml::Value::as_array_mut)
+        .and_then(|levels| levels.get_mut(level))
+        .and_then(|l| l.get_mut("task"))
+        .and_then(toml::Value::as_array_mut);
+    for task in tasks.into_iter().flatten() {
+        if let Some(task) = task.as_table_mut()
+            && task.get("type").and_then(toml::Value::as_str) == Some("held_object")
+        {
+            task.insert("grasp".into(), toml::Value::Table(pose.clone()));
         }
     }
+    toml::to_string(&table).map_err(|e| e.to_string())
 }
