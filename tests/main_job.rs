@@ -372,3 +372,46 @@ fn two_agents_run_from_the_main_binary_with_their_log() {
     assert_eq!(refused.status.code(), Some(2));
     assert!(text(&refused.stderr).contains("Foxglove"));
 }
+
+#[test]
+fn agent_stacks_are_written_for_tpik_rt_and_hil_takes_one_loop_per_agent() {
+    let out = fresh_dir("agent_stacks");
+    let o = tpik(&[
+        "--scenario",
+        "cooperative_transport",
+        "--agent-stacks",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // each a stack of its own: b's vehicle slower, each grasp the one its gripper has
+    let stacks: Vec<tpik_core::config::StackConfig> = ["a", "b"]
+        .iter()
+        .map(|k| {
+            let p = out.join(format!("{k}.toml"));
+            tpik_core::config::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+        })
+        .collect();
+    let linear =
+        |s: &tpik_core::config::StackConfig| s.velocity_limits.as_ref().unwrap().vehicle_linear;
+    assert_eq!((linear(&stacks[0]), linear(&stacks[1])), (0.5, 0.05));
+    assert_ne!(stacks[0].levels, stacks[1].levels, "the grasps differ");
+    // one loop for two agents, two for one robot, stacks for a robot alone: refused
+    let hil = ["--hil", "127.0.0.1:9"];
+    let o = tpik(&[&["--scenario", "cooperative_transport"][..], &hil].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("takes two loops"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = tpik(&[&hil[..], &hil].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("one loop"), "{}", text(&o.stderr));
+    let o = tpik(&["--agent-stacks", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("not a cooperative one"),
+        "{}",
+        text(&o.stderr)
+    );
+}

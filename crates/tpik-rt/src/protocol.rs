@@ -1359,4 +1359,130 @@ mod tests {
         assert_eq!(Reason::from_code(11), Some(Reason::Session));
         assert_eq!(Reason::from_code(12), None);
     }
+
+    fn sample_coordination() -> Coordination {
+        let mut packed = [0.0; 21];
+        for (k, v) in packed.iter_mut().enumerate() {
+            *v = 0.01 * k as f64;
+        }
+        // the diagonal (entries 0, 6, 11, 15, 18, 20 of the upper triangle) in [0, 1]
+        for (k, d) in [0, 6, 11, 15, 18, 20].into_iter().enumerate() {
+            packed[d] = 0.5 + 0.1 * k as f64;
+        }
+        Coordination(Message {
+            agent: 1,
+            seq: 41,
+            time: 12.5,
+            velocity: Vector6::new(0.1, -0.2, 0.3, -0.01, 0.02, -0.03),
+            feasible: Message::unpack(&packed),
+            weight: 0.25,
+            hold: 0.75,
+            hearing: true,
+        })
+    }
+
+    #[test]
+    fn coordination_offsets_are_the_documented_ones() {
+        let m = sample_coordination();
+        let b = m.to_bytes();
+        assert_eq!(b.len(), 256);
+        assert_eq!(&b[0..4], b"TPKA");
+        assert_eq!(get_u16(&b, 4), 2);
+        assert_eq!(get_u16(&b, 6), 1);
+        assert_eq!(b[8], 1);
+        assert_eq!(&b[9..12], &[0, 0, 0]);
+        assert_eq!(get_u32(&b, 12), 41);
+        assert_eq!(get_f64(&b, 16), 12.5);
+        assert_eq!(get_f64(&b, 24), 0.1);
+        assert_eq!(get_f64(&b, 64), -0.03);
+        // H's upper triangle row by row: (0, 0), (0, 1), … (5, 5)
+        assert_eq!(get_f64(&b, 72), 0.5);
+        assert_eq!(get_f64(&b, 80), m.0.feasible[(0, 1)]);
+        assert_eq!(get_f64(&b, 72 + 8 * 6), m.0.feasible[(1, 1)]);
+        assert_eq!(get_f64(&b, 232), m.0.feasible[(5, 5)]);
+        assert_eq!(get_f64(&b, 240), 0.25);
+        assert_eq!(get_f64(&b, 248), 0.75);
+        assert_eq!(Coordination::decode(&b), Ok(m));
+    }
+
+    #[test]
+    fn coordination_messages_are_checked_as_states_are() {
+        let good = sample_coordination().to_bytes().to_vec();
+        let kind = |b: &[u8]| Coordination::decode(b).unwrap_err().kind;
+        let edit = |off: usize, v: &[u8]| {
+            let mut b = good.clone();
+            b[off..off + v.len()].copy_from_slice(v);
+            b
+        };
+        assert_eq!(
+            kind(&good[..3]),
+            DecodeErrorKind::Truncated {
+                len: 3,
+                needed: 256
+            }
+        );
+        assert_eq!(
+            kind(&good[..255]),
+            DecodeErrorKind::Truncated {
+                len: 255,
+                needed: 256
+            }
+        );
+        assert_eq!(kind(&edit(0, b"TPKS")), DecodeErrorKind::Magic(*b"TPKS"));
+        assert_eq!(kind(&edit(4, &[1, 0])), DecodeErrorKind::Version(1));
+        assert_eq!(kind(&edit(6, &[2, 0])), DecodeErrorKind::Flags(2));
+        assert_eq!(kind(&edit(10, &[1])), DecodeErrorKind::Reserved);
+        let mut long = good.clone();
+        long.push(0);
+        assert_eq!(
+            kind(&long),
+            DecodeErrorKind::Length {
+                len: 257,
+                expected: 256
+            }
+        );
+        assert_eq!(
+            kind(&edit(8, &[2])),
+            DecodeErrorKind::OutOfRange(Field::Agent)
+        );
+        let nan = f64::NAN.to_le_bytes();
+        for (off, field, index) in [
+            (16, Field::Time, 0),
+            (24 + 8 * 5, Field::ObjectVelocity, 5),
+            (72 + 8 * 3, Field::Feasible, 3),
+            (240, Field::Weight, 0),
+            (248, Field::Hold, 0),
+        ] {
+            assert_eq!(
+                kind(&edit(off, &nan)),
+                DecodeErrorKind::NonFinite { field, index }
+            );
+        }
+        let inf = f64::INFINITY.to_le_bytes();
+        assert_eq!(
+            kind(&edit(232, &inf)),
+            DecodeErrorKind::NonFinite {
+                field: Field::Feasible,
+                index: 20
+            }
+        );
+        for (off, v, field) in [
+            (72, 1.5, Field::Feasible),
+            (232, -0.1, Field::Feasible),
+            (240, -1.0, Field::Weight),
+            (248, 1.01, Field::Hold),
+            (248, -0.01, Field::Hold),
+        ] {
+            assert_eq!(
+                kind(&edit(off, &f64::to_le_bytes(v))),
+                DecodeErrorKind::OutOfRange(field),
+                "{v} at {off}"
+            );
+        }
+        // the error names the message's number
+        let e = Coordination::decode(&edit(248, &nan)).unwrap_err();
+        assert_eq!(e.sequence, Some(41));
+        assert!(e.to_string().contains("Hold"), "{e}");
+        assert!(sample_coordination().encode(&mut [0u8; 255]).is_err());
+    }
 }

@@ -3,9 +3,10 @@
 //! any corruption of a valid message either is rejected or decodes to a valid message.
 
 use proptest::prelude::*;
+use tpik_core::coop::Message;
 use tpik_rt::protocol::{
-    COMMAND_HEADER, COMMAND_MAX, Command, MAX_DOF, MAX_JOINTS, Object, Pose, Reason, STATE_HEADER,
-    STATE_MAX, State, UNIT_TOLERANCE, VERSION,
+    COMMAND_HEADER, COMMAND_MAX, COORDINATION_LEN, Command, Coordination, MAX_DOF, MAX_JOINTS,
+    Object, Pose, Reason, STATE_HEADER, STATE_MAX, State, UNIT_TOLERANCE, VERSION,
 };
 
 fn finite() -> impl Strategy<Value = f64> {
@@ -76,6 +77,34 @@ fn command() -> impl Strategy<Value = Command> {
         )
 }
 
+/// A message `Message::check` accepts: `H`'s diagonal in [0, 1], the rest finite.
+fn coordination() -> impl Strategy<Value = Coordination> {
+    (
+        (0u8..2, any::<u32>(), finite(), any::<bool>()),
+        prop::array::uniform6(finite()),
+        prop::collection::vec(-1.0f64..1.0, 21),
+        (0.0f64..1e3, 0.0f64..=1.0),
+    )
+        .prop_map(|((agent, seq, time, hearing), v, h, (weight, hold))| {
+            let mut packed = [0.0; 21];
+            packed.copy_from_slice(&h);
+            let mut feasible = Message::unpack(&packed);
+            for i in 0..6 {
+                feasible[(i, i)] = feasible[(i, i)].abs();
+            }
+            Coordination(Message {
+                agent,
+                seq,
+                time,
+                velocity: v.into(),
+                feasible,
+                weight,
+                hold,
+                hearing,
+            })
+        })
+}
+
 fn valid_state(s: &State) {
     assert!(s.timestamp.is_finite());
     assert!(s.q().iter().all(|v| v.is_finite()));
@@ -118,6 +147,9 @@ proptest! {
         if let Ok(c) = Command::decode(&bytes) {
             valid_command(&c);
         }
+        if let Ok(m) = Coordination::decode(&bytes) {
+            prop_assert!(m.0.check().is_ok());
+        }
     }
 
     #[test]
@@ -151,6 +183,54 @@ proptest! {
         if let Ok(c) = Command::decode(&b) {
             valid_command(&c);
             prop_assert_eq!(b.len(), COMMAND_HEADER + 8 * c.dof());
+        }
+    }
+
+    #[test]
+    fn arbitrary_bytes_behind_a_coordination_header_never_panic(
+        flags in 0u16..4,
+        agent in 0u8..3,
+        body in prop::collection::vec(any::<u8>(), 0..300),
+    ) {
+        let mut b = Vec::from(*b"TPKA");
+        b.extend_from_slice(&VERSION.to_le_bytes());
+        b.extend_from_slice(&flags.to_le_bytes());
+        b.extend_from_slice(&body);
+        if b.len() >= 12 {
+            b[8] = agent;
+            b[9..12].fill(0);
+        }
+        if let Ok(m) = Coordination::decode(&b) {
+            prop_assert_eq!(b.len(), COORDINATION_LEN);
+            prop_assert!(m.0.check().is_ok());
+        }
+    }
+
+    #[test]
+    fn coordination_messages_round_trip(m in coordination()) {
+        let b = m.to_bytes();
+        prop_assert_eq!(b.len(), COORDINATION_LEN);
+        prop_assert_eq!(Coordination::decode(&b), Ok(m));
+    }
+
+    #[test]
+    fn corrupted_coordination_messages_are_rejected_or_valid(
+        m in coordination(),
+        edits in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8),
+        cut in any::<prop::sample::Index>(),
+        shorten in any::<bool>(),
+    ) {
+        let mut b = m.to_bytes().to_vec();
+        for (i, v) in edits {
+            let i = i.index(b.len());
+            b[i] = v;
+        }
+        if shorten {
+            b.truncate(cut.index(b.len()));
+        }
+        if let Ok(d) = Coordination::decode(&b) {
+            prop_assert!(d.0.check().is_ok());
+            prop_assert_eq!(Coordination::decode(&d.to_bytes()), Ok(d));
         }
     }
 

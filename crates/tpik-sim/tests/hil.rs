@@ -12,6 +12,10 @@ use tpik_rt::{Client, Config, Runtime};
 use tpik_sim::remote::Remote;
 use tpik_sim::{Run, Scenario, Simulation};
 
+// counts each thread's allocations: a loop's thread must make none once started
+#[global_allocator]
+static ALLOCATOR: tpik_rt::alloc::Counting = tpik_rt::alloc::Counting;
+
 fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
@@ -136,4 +140,135 @@ fn no_loop_behind_the_address_is_a_clear_error() {
     // the samples before the first vision estimate, the first controller step's failed
     assert!(matches!(e, tpik_sim::SimError::Remote { time, .. } if (time - 0.1).abs() < 1e-9));
     assert!(partial.samples.iter().all(|s| s.time < 0.1 + 1e-9));
+}
+
+/// A `tpik-rt --agent` loop in a thread: its stack written where it can read it.
+fn agent_loop(
+    sim: &tpik_sim::cooperative::CooperativeSimulation,
+    k: usize,
+    peer: std::net::SocketAddr,
+    relay: std::net::SocketAddr,
+    stop: &Arc<AtomicBool>,
+    dir: &std::path::Path,
+) -> (
+    std::net::SocketAddr,
+    std::thread::JoinHandle<tpik_rt::Report>,
+) {
+    let stack = dir.join(format!("agent{k}.toml"));
+    std::fs::write(&stack, sim.agent_stack(k).unwrap()).unwrap();
+    let any = "127.0.0.1:0".parse().unwrap();
+    let config = Config {
+        model: workspace().join("urdf/trident.urdf"),
+        stack,
+        rate: 1000.0,
+        bind: any,
+        peer,
+        report_every: None,
+        cooperation: Some(tpik_rt::CoopConfig::new(k as u8, any, relay).unwrap()),
+        ..Config::default()
+    };
+    let flag = stop.clone();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let thread = std::thread::spawn(move || {
+        let mut rt = Runtime::new(config).expect("the loop starts");
+        tx.send(rt.local_addr().unwrap()).unwrap();
+        rt.run(&flag, &mut |_| {})
+    });
+    (rx.recv_timeout(Duration::from_secs(30)).unwrap(), thread)
+}
+
+#[test]
+fn cooperative_transport_with_each_agent_in_its_own_tpik_rt_loop() {
+    use tpik_sim::cooperative::CooperativeSimulation;
+    use tpik_sim::remote::Relay;
+    // the first 20 s: the hold's ramp, the link's losses and reorderings, the carry under way
+    let scenario = Scenario::load(
+        "cooperative_transport",
+        &[("duration".into(), toml::Value::Float(20.0))],
+    )
+    .unwrap();
+    let local = CooperativeSimulation::new(scenario.clone())
+        .unwrap()
+        .run(None)
+        .unwrap_or_else(|(e, _)| panic!("{e}"));
+
+    let mut sim = CooperativeSimulation::new(scenario).unwrap();
+    let relay = Relay::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+    let relay_addr = relay.local_addr().unwrap();
+    let dir = std::env::temp_dir().join(format!("tpik-hil-coop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut clients = Vec::new();
+    let mut threads = Vec::new();
+    for k in 0..2 {
+        let client = Client::bind(
+            "127.0.0.1:0".parse().unwrap(),
+            "127.0.0.1:9".parse().unwrap(),
+        )
+        .unwrap();
+        let (server, thread) = agent_loop(
+            &sim,
+            k,
+            client.local_addr().unwrap(),
+            relay_addr,
+            &stop,
+            &dir,
+        );
+        let mut client = client;
+        client.set_server(server);
+        clients.push(Remote::from_client(client, Duration::from_secs(10)));
+        threads.push(thread);
+    }
+    let agents: [Remote; 2] = clients.try_into().ok().unwrap();
+    sim.drive_remotely(agents, relay);
+    let r = sim.run(None);
+    stop.store(true, Ordering::Relaxed);
+    let reports: Vec<tpik_rt::Report> = threads.into_iter().map(|t| t.join().unwrap()).collect();
+    std::fs::remove_dir_all(&dir).ok();
+    let remote = r.unwrap_or_else(|(e, _)| panic!("{e}"));
+
+    // a self-comparison (the same controllers and policy in and out of process): the states
+    // and the messages reach the loops bit for bit, the relay gives the link the messages in
+    // the in-process order, so the runs agree to the bit (measured 2026-12-21: 0)
+    assert_eq!(remote.samples.len(), local.samples.len());
+    let mut worst = 0.0f64;
+    for (r, l) in remote.samples.iter().zip(&local.samples) {
+        for (ra, la) in r.agents.iter().zip(&l.agents) {
+            for (x, y) in ra.y.iter().zip(&la.y) {
+                worst = worst.max((x - y).abs());
+            }
+        }
+    }
+    let (last_r, last_l) = (remote.last().unwrap(), local.last().unwrap());
+    println!(
+        "two tpik-rt agents: y differs from the in-process run's by {worst:.2e} at most; the \
+         pipe {:.4} m from its goal at 20 s (in process {:.4} m); link {:?} (in process {:?})",
+        last_r.position_error, last_l.position_error, remote.link, local.link
+    );
+    assert_eq!(
+        worst, 0.0,
+        "the remote agents depart from the in-process ones"
+    );
+    assert_eq!(remote.link, local.link);
+    for (k, report) in reports.iter().enumerate() {
+        let c = &report.counters;
+        println!(
+            "agent {k}: {} steps, sent {}, received {}, late {}, holding {} steps, {:?} allocations",
+            c.steps, c.coop_sent, c.coop_received, c.coop_late, c.coop_holding, report.allocations
+        );
+        // one message per 0.1 s of the run, every answer computed, nothing foreign or bad
+        assert_eq!(c.steps as usize, remote.samples.len());
+        assert_eq!(c.coop_sent as usize, remote.samples.len().div_ceil(10));
+        assert_eq!(
+            (c.coop_rejected, c.coop_foreign, c.controller_errors),
+            (0, 0, 0)
+        );
+        assert_eq!(report.allocations, Some(0), "agent {k}'s loop allocated");
+    }
+    // what the link delivered reached the agents (kept, or older than the one kept)
+    let got: u64 = reports
+        .iter()
+        .map(|r| r.counters.coop_received + r.counters.coop_late)
+        .sum();
+    assert_eq!(got, remote.link.delivered);
 }
