@@ -41,6 +41,8 @@ pub struct Finished {
 pub struct Harness {
     pub client: Client,
     pub server: SocketAddr,
+    /// The coordination socket's address, when the loop cooperates.
+    pub coop: Option<SocketAddr>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<Finished>>,
 }
@@ -59,7 +61,8 @@ impl Harness {
         let flag = stop.clone();
         let thread = std::thread::spawn(move || {
             let mut rt = Runtime::new(config).expect("the loop starts");
-            tx.send(rt.local_addr().unwrap()).unwrap();
+            tx.send((rt.local_addr().unwrap(), rt.coop_addr().map(Result::unwrap)))
+                .unwrap();
             // room for the periodic reports, reserved before the loop (no heap in it)
             let mut reports = Vec::with_capacity(1024);
             let before = alloc::thread();
@@ -75,11 +78,12 @@ impl Harness {
                 thread_allocations,
             }
         });
-        let server = rx.recv_timeout(Duration::from_secs(30)).unwrap();
+        let (server, coop) = rx.recv_timeout(Duration::from_secs(30)).unwrap();
         client.set_server(server);
         Self {
             client,
             server,
+            coop,
             stop,
             thread: Some(thread),
         }

@@ -1,0 +1,138 @@
+//! The loop as one agent of two (`--agent`), its peer played by the test over loopback UDP:
+//! the agent sends one coordination message per link period of the states' clock, holds
+//! (and says it does not hear) until its peer speaks, ramps up once both hear each other,
+//! and counts what it cannot use (foreign, invalid, its own number, late) without ever
+//! answering a state unsafe for it.
+
+mod common;
+
+use std::net::UdpSocket;
+use std::time::Duration;
+
+use common::{Harness, config, state, workspace};
+use nalgebra::{Matrix6, Vector6};
+use tpik_core::coop::Message;
+use tpik_rt::CoopConfig;
+use tpik_rt::protocol::{Coordination, Reason, State};
+
+const WAIT: Duration = Duration::from_secs(5);
+
+/// A state at `t` (s) with the object seen at `t`.
+fn at(seq: u64, t: f64) -> State {
+    let mut s = state(seq);
+    s.timestamp = t;
+    if let Some(o) = s.object.as_mut() {
+        o.timestamp = t;
+    }
+    s
+}
+
+fn peer_message(agent: u8, seq: u32, time: f64) -> Vec<u8> {
+    Coordination(Message {
+        agent,
+        seq,
+        time,
+        velocity: Vector6::new(0.02, 0.0, 0.0, 0.0, 0.0, 0.0),
+        feasible: Matrix6::identity(),
+        weight: 0.01,
+        hold: 1.0,
+        hearing: true,
+    })
+    .to_bytes()
+    .to_vec()
+}
+
+/// The agent's messages received so far.
+fn drain(peer: &UdpSocket) -> Vec<Message<f64>> {
+    let mut out = Vec::new();
+    let mut b = [0u8; 512];
+    while let Ok((n, _)) = peer.recv_from(&mut b) {
+        out.push(
+            Coordination::decode(&b[..n])
+                .expect("the agent's message is valid")
+                .0,
+        );
+    }
+    out
+}
+
+#[test]
+fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
+    let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
+    peer.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let mut c = config(200.0);
+    c.stack = workspace().join("config/trident_coop.toml");
+    c.cooperation = Some(
+        CoopConfig::new(
+            0,
+            "127.0.0.1:0".parse().unwrap(),
+            peer.local_addr().unwrap(),
+        )
+        .unwrap(),
+    );
+    let mut h = Harness::start(c);
+    let coop = h.coop.expect("a coordination socket");
+
+    // 1 s of states every 0.05 s, the peer silent: one message per 0.1 s, holding, deaf
+    let mut seq = 0;
+    for k in 0..20 {
+        seq += 1;
+        let c = h.client.exchange(&at(seq, 0.05 * k as f64), WAIT).unwrap();
+        assert_eq!(c.reason, Reason::Ok, "{c:?}");
+    }
+    let sent = drain(&peer);
+    let times: Vec<f64> = sent.iter().map(|m| m.time).collect();
+    assert_eq!(sent.len(), 10, "sent at {times:?}");
+    assert!(
+        sent.iter()
+            .all(|m| m.agent == 0 && m.hold == 0.0 && !m.hearing)
+    );
+    assert!(
+        (times[1] - 0.1).abs() < 1e-12 && (times[9] - 0.9).abs() < 1e-12,
+        "{times:?}"
+    );
+
+    // what it cannot use: a stranger, bytes that are not a message, its own number, late
+    let stranger = UdpSocket::bind("127.0.0.1:0").unwrap();
+    stranger.send_to(&peer_message(1, 0, 0.95), coop).unwrap();
+    peer.send_to(b"TPKA not a message", coop).unwrap();
+    peer.send_to(&peer_message(0, 0, 0.95), coop).unwrap();
+    // then the peer: its message of 0.95 s, and an older one after it
+    peer.send_to(&peer_message(1, 1, 0.95), coop).unwrap();
+    peer.send_to(&peer_message(1, 0, 0.5), coop).unwrap();
+    // the peer keeps speaking, every 0.1 s of the states' clock: the hold ramps up over 2 s
+    let mut t = 1.0;
+    for k in 0..60 {
+        seq += 1;
+        if k % 2 == 0 {
+            peer.send_to(&peer_message(1, 2 + k, t), coop).unwrap();
+        }
+        let c = h.client.exchange(&at(seq, t), WAIT).unwrap();
+        assert_eq!(c.reason, Reason::Ok, "{c:?}");
+        t += 0.05;
+    }
+    let sent = drain(&peer);
+    assert_eq!(sent.len(), 30);
+    // a message says what its sender knew at its previous step: heard from 1.05 s on
+    assert!(!sent[0].hearing && sent[0].hold == 0.0, "{:?}", sent[0]);
+    assert!(
+        sent[1..].iter().all(|m| m.hearing),
+        "it hears its peer from 1 s on"
+    );
+    let holds: Vec<f64> = sent.iter().map(|m| m.hold).collect();
+    assert!(holds.windows(2).all(|w| w[1] >= w[0]), "{holds:?}");
+    assert!(holds[1] > 0.0 && holds[1] < 0.1, "{holds:?}");
+    assert_eq!(*holds.last().unwrap(), 1.0, "{holds:?}");
+
+    let f = h.finish();
+    let c = &f.summary.counters;
+    assert_eq!(c.steps, 80);
+    assert_eq!((c.coop_sent, c.coop_foreign, c.coop_rejected), (40, 1, 2));
+    assert_eq!((c.coop_received, c.coop_late), (31, 1));
+    // below full speed: the first second deaf, then the ramp's 2 s (40 steps)
+    assert!((59..=61).contains(&c.coop_holding), "{}", c.coop_holding);
+    // every state answered with y (the waits above let the loop go stale in between)
+    assert_eq!((c.controller_errors, c.accepted), (0, 80));
+    assert_eq!(f.thread_allocations, 0);
+}
