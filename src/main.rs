@@ -343,9 +343,6 @@ fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
         eprintln!("tpik: {message}");
         ExitCode::from(2)
     };
-    if args.live.is_some() || args.log_format != LogFormat::Foxglove {
-        return error(&"a cooperative scenario is logged to a Foxglove MCAP, not shown live");
-    }
     let mut sim = match tpik::sim::cooperative::CooperativeSimulation::new(scenario.clone()) {
         Ok(s) => s,
         Err(e) => return error(&e),
@@ -386,13 +383,40 @@ fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description
     );
-    let log = (!args.no_log).then(|| args.out.join(format!("{}.mcap", file_stem(&scenario.name))));
+    let stem = file_stem(&scenario.name);
+    let log = (!args.no_log).then(|| match args.log_format {
+        LogFormat::Foxglove => args.out.join(format!("{stem}.mcap")),
+        LogFormat::Ros2 => args.out.join(&stem),
+    });
+    sim.log_with(LogOptions {
+        format: args.log_format,
+        live: args.live,
+    });
+    if args.speed.is_some() {
+        sim.pace(args.speed);
+    }
+    if let Some(address) = args.live {
+        println!(
+            "tpik: live at ws://{address}: in Foxglove, Open connection > Foxglove WebSocket \
+             (layout: docs/foxglove/tpik_coop.json)"
+        );
+    }
     if log.is_some()
         && let Err(e) = std::fs::create_dir_all(&args.out)
     {
         return error(&format!("{}: {e}", args.out.display()));
     }
-    let (run, failed) = match sim.run(log.as_deref()) {
+    let bar = progress_bar(scenario.duration);
+    let result = sim.run_until(
+        log.as_deref(),
+        &mut |t| {
+            bar.set_message(format!("t = {t:.0} / {} s", scenario.duration));
+            bar.set_position((t * 10.0) as u64);
+        },
+        &std::sync::atomic::AtomicBool::new(false),
+    );
+    bar.finish_and_clear();
+    let (run, failed) = match result {
         Ok(r) => (r, None),
         Err((e, r)) => (*r, Some(e)),
     };

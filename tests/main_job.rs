@@ -363,14 +363,19 @@ fn two_agents_run_from_the_main_binary_with_their_log() {
     assert!(stdout.contains("link: 60 messages sent"), "{stdout}");
     let log = out.join("cooperative_transport.mcap");
     assert!(std::fs::metadata(&log).unwrap().len() > 10_000);
-    let refused = tpik(&[
+    // the same as a ROS 2 bag (its contents: tests/python/test_log_values.py)
+    let o = tpik(&[
         "--scenario",
         "cooperative_transport",
+        "--duration",
+        "0.5",
         "--log-format",
         "ros2",
+        "--out",
+        out.to_str().unwrap(),
     ]);
-    assert_eq!(refused.status.code(), Some(2));
-    assert!(text(&refused.stderr).contains("Foxglove"));
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert!(out.join("cooperative_transport/metadata.yaml").exists());
 }
 
 #[test]

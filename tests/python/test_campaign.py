@@ -88,3 +88,10 @@ def test_ctrl_c_stops_a_run():
     with pytest.raises(KeyboardInterrupt):
         campaign("station_keeping", range(100), overrides={"duration": 600.0}, jobs=2)
     assert time.perf_counter() - started < 3.0
+    # two agents (about 8 s of wall time to arrival): Ctrl-C at 0.5 s
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    started = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        tpik.sim.run_scenario("cooperative_transport")
+    assert time.perf_counter() - started < 3.0

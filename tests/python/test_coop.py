@@ -157,7 +157,8 @@ def test_two_agents_carry_the_pipe_from_python(tmp_path):
     assert run.min_joint_margin > 0.3 and run.max_torque_ratio < 0.8
     assert run.hold.shape == (len(run.time), 2) and np.all(run.hold[-1] == 1.0)
     sent, lost, delivered = run.messages
-    assert sent == lost + delivered + (sent - lost - delivered) and 0.05 < lost / sent < 0.15
+    # what is neither lost nor delivered is in flight at the end: 0.2 s of both agents' messages
+    assert 0 <= sent - lost - delivered <= 8 and 0.05 < lost / sent < 0.15
     assert log.stat().st_size > 100_000
-    with pytest.raises(ValueError, match="Foxglove"):
-        tpik.sim.run_scenario("cooperative_transport", duration=1.0, log_format="ros2")
+    with pytest.raises(ValueError, match="log_format"):
+        tpik.sim.run_scenario("cooperative_transport", duration=1.0, log_format="csv")

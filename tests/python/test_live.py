@@ -113,6 +113,30 @@ def test_a_client_watches_the_mission_while_it_runs(tmp_path):
     assert not list(tmp_path.iterdir()), "--no-log wrote a file"
 
 
+def test_a_client_watches_two_agents_carry_the_pipe(tmp_path):
+    port = free_port()
+    process = subprocess.Popen(
+        binary("tpik")
+        + ["--scenario", "cooperative_transport", "--live", f"127.0.0.1:{port}"]
+        + ["--speed", "4", "--duration", "4", "--no-log", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    watched = ["/tf", "/scene", "/tpik/a/cooperation"]
+    try:
+        channels, got = asyncio.run(watch(port, process, wanted=2, subscribe=watched))
+    finally:
+        stdout, _ = process.communicate(timeout=60)
+    assert f"live at ws://127.0.0.1:{port}" in stdout
+    assert process.returncode == 1, stdout  # 4 s cannot carry the pipe 3 m: "not arrived"
+    assert {"/tpik/b/cooperation", "/tpik/object", "/tpik/link"} <= set(channels)
+    assert all(running for *_, running in got), "messages arrived after the run ended"
+    tf = [m for t, _, m, _ in got if t == "/tf"]
+    assert {"a/vehicle", "b/vehicle", "payload"} <= {tr.child_frame_id for tr in tf[0].transforms}
+    assert all(0.0 <= m.hold <= 1.0 for t, _, m, _ in got if t == "/tpik/a/cooperation")
+    assert not list(tmp_path.iterdir()), "--no-log wrote a file"
+
+
 def test_a_client_watches_tpik_rt_without_the_loop_allocating(tmp_path):
     """The loopback soak (the loop and a kinematic TRIDENT client) with its live server: the
     client sees the loop's timing, counters, activations and y while the loop runs, and the

@@ -204,3 +204,21 @@ def test_the_scene_renders_from_the_log(logged, tmp_path):
     assert head[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = struct.unpack(">II", head[16:24])
     assert width > 600 and height > 400
+
+
+def test_a_cooperative_run_logs_to_a_ros2_bag(tmp_path):
+    """Two agents' log as a ROS 2 bag: both robots on /tf, each agent's cooperation and the
+    pipe's internal force equal to the CoopRun's arrays, bit for bit."""
+    path = tmp_path / "coop"
+    run = run_scenario("cooperative_transport", duration=1.0, log=path, log_format="ros2")
+    messages = ros2_messages(path)
+    topics = {t for t, _, _ in messages}
+    wanted = {"/tf", "/scene", "/tpik/a/cooperation", "/tpik/b/activations", "/tpik/object"}
+    assert wanted | {"/tpik/link"} <= topics, topics
+    frames = {tr.child_frame_id for t, _, m in messages if t == "/tf" for tr in m.transforms}
+    assert {"a/vehicle", "b/vehicle", "payload"} <= frames
+    for k, a in enumerate("ab"):
+        hold = [m.hold for t, _, m in messages if t == f"/tpik/{a}/cooperation"]
+        assert hold == list(run.hold[:, k])
+    force = [m.internal_force for t, _, m in messages if t == "/tpik/object"]
+    assert force == list(run.internal_force)

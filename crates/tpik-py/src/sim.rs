@@ -471,7 +471,7 @@ impl CoopRun {
 /// or a diverging simulation raise ``ValueError``; an error during the run says how far it
 /// got (and whether the partial log is a valid MCAP file), and the exception's ``run``
 /// attribute holds the partial :class:`Run`. A scenario with two agents
-/// (``cooperative_transport``) gives a :class:`CoopRun` (the GIL released, no Ctrl-C).
+/// (``cooperative_transport``) gives a :class:`CoopRun`.
 #[pyfunction]
 #[pyo3(
     signature = (name, seed = Seed(toml::Value::Integer(0)), duration = None, log = None, log_format = "foxglove", **overrides),
@@ -497,16 +497,14 @@ fn run_scenario(
     fields.extend(override_fields(overrides)?);
     let scenario = Scenario::load(&name, &fields).map_err(|e| value(e.to_string().trim_end()))?;
     if scenario.cooperation.is_some() {
-        if format != LogFormat::Foxglove {
-            return Err(value(
-                "a cooperative run logs to a Foxglove MCAP (log_format='foxglove')",
-            ));
-        }
-        let sim = tpik_sim::cooperative::CooperativeSimulation::new(scenario)
+        let mut sim = tpik_sim::cooperative::CooperativeSimulation::new(scenario)
             .map_err(|e| value(e.to_string().trim_end()))?;
-        let run = py
-            .detach(|| sim.run(log.as_deref()))
-            .map_err(|(e, _)| value(e.to_string().trim_end()))?;
+        sim.log_with(LogOptions { format, live: None });
+        // Ctrl-C stops it at its next physics step, as a run of one robot
+        let run = crate::campaign::interruptible(py, |stop| {
+            sim.run_until(log.as_deref(), &mut |_| {}, stop)
+        })?
+        .map_err(|(e, _)| value(e.to_string().trim_end()))?;
         return Ok(Py::new(py, CoopRun::new(py, run)?)?.into_any());
     }
     // Ctrl-C stops the run at its next physics step and raises KeyboardInterrupt

@@ -273,4 +273,30 @@ fn the_log_holds_both_robots_the_pipe_the_link_and_each_agents_cooperation() {
         );
         assert!(m["to"].as_f64() == Some(0.0) || m["to"].as_f64() == Some(1.0));
     }
+    // docs/foxglove/tpik_coop.json plots fields the log has, and follows a frame it moves
+    let layout: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../docs/foxglove/tpik_coop.json"),
+        )
+        .expect("the layout"),
+    )
+    .expect("JSON");
+    let panels = layout["configById"].as_object().expect("panels");
+    let mut plotted = 0;
+    for panel in panels.values() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            let path = p["value"].as_str().expect("a path");
+            let (topic, field) = path.rsplit_once('.').expect("topic.field");
+            let first = &topics
+                .get(topic)
+                .unwrap_or_else(|| panic!("{path}: no {topic}"))[0]
+                .1;
+            assert!(first.get(field).is_some(), "{path}: no {field} in {first}");
+            plotted += 1;
+        }
+    }
+    assert!(plotted >= 20, "{plotted} series plotted");
+    let followed = layout["configById"]["3D!scene"]["followTf"].as_str();
+    assert!(frames.contains(&followed.expect("a frame")), "{followed:?}");
 }

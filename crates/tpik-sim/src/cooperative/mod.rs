@@ -22,6 +22,7 @@ pub use record::AGENTS;
 
 use std::path::Path;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::{Isometry3, Vector6};
 
@@ -209,6 +210,9 @@ pub struct CooperativeSimulation {
     kcl_steps: u64,
     /// Each agent's stack as TOML: the scenario's, its overrides and its grasp applied.
     stacks: [String; 2],
+    log_options: LogOptions,
+    /// Simulated seconds per wall-clock second, when the run is paced.
+    pace: Option<f64>,
     #[cfg(feature = "hil")]
     remote: Option<Remotes>,
 }
@@ -426,9 +430,27 @@ impl CooperativeSimulation {
             steps: 0,
             kcl_steps: 0,
             stacks,
+            log_options: LogOptions::default(),
+            pace: None,
             #[cfg(feature = "hil")]
             remote: None,
         })
+    }
+
+    /// How [`run`](Self::run) writes its log: the format (a Foxglove MCAP, or a ROS 2 bag),
+    /// and the live server that shows the run in Foxglove while it goes (then the run logs
+    /// even without a file, and is paced at real time unless [`pace`](Self::pace) says
+    /// otherwise).
+    pub fn log_with(&mut self, options: LogOptions) {
+        if options.live.is_some() && self.pace.is_none() {
+            self.pace = Some(1.0);
+        }
+        self.log_options = options;
+    }
+
+    /// Runs at `speed` simulated seconds per wall-clock second (`None`: as fast as it can).
+    pub fn pace(&mut self, speed: Option<f64>) {
+        self.pace = speed.filter(|s| s.is_finite() && *s > 0.0);
     }
 
     /// Agent `k`'s stack (0 or 1) as a TOML file: the scenario's stack, the second agent's
@@ -684,7 +706,19 @@ impl CooperativeSimulation {
     /// `stop_when_done`), logging to `log` if given (a Foxglove MCAP: both robots, the object
     /// and its goal, each agent's series, every link message). On an error the run so far
     /// comes with it, and the log is a valid file.
-    pub fn run(mut self, log: Option<&Path>) -> Result<CoopRun, (SimError, Box<CoopRun>)> {
+    pub fn run(self, log: Option<&Path>) -> Result<CoopRun, (SimError, Box<CoopRun>)> {
+        self.run_until(log, &mut |_| {}, &AtomicBool::new(false))
+    }
+
+    /// [`run`](Self::run), telling `progress` the simulated time once per simulated second,
+    /// and stopped at the next physics step once `stop` is set (from another thread: a
+    /// Ctrl-C handler): then `Err(SimError::Stopped)` with the run so far.
+    pub fn run_until(
+        mut self,
+        log: Option<&Path>,
+        progress: &mut dyn FnMut(f64),
+        stop: &AtomicBool,
+    ) -> Result<CoopRun, (SimError, Box<CoopRun>)> {
         let robot = &self.fleet.members[0].robot;
         let mut run = CoopRun {
             samples: Vec::new(),
@@ -696,18 +730,32 @@ impl CooperativeSimulation {
             efforts: robot.joints.iter().map(|j| j.effort).collect(),
             wall_time: 0.0,
         };
-        let mut logger = match log {
-            Some(p) => match record::CoopLogger::create(Some(p), &self, &LogOptions::default()) {
+        let mut logger = if log.is_some() || self.log_options.live.is_some() {
+            match record::CoopLogger::create(log, &self, &self.log_options) {
                 Ok(l) => Some(l),
                 Err(e) => return Err((e, Box::new(run))),
-            },
-            None => None,
+            }
+        } else {
+            None
         };
         let started = std::time::Instant::now();
         let steps = (self.scenario.duration * self.scenario.rates.physics).round() as u64;
         let mut within_since: Option<f64> = None;
+        let every = (self.scenario.rates.physics as u64).max(1);
         let result = (|| {
-            for _ in 0..steps {
+            for k in 0..steps {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(SimError::Stopped { time: self.time() });
+                }
+                if k.is_multiple_of(every) {
+                    progress(self.time());
+                }
+                if let Some(speed) = self.pace {
+                    let due = std::time::Duration::from_secs_f64(self.time() / speed);
+                    if let Some(wait) = due.checked_sub(started.elapsed()) {
+                        std::thread::sleep(wait);
+                    }
+                }
                 let frame = self.steps.is_multiple_of(self.periods.log);
                 let sample = self.step()?;
                 if let Some(l) = logger.as_mut() {
