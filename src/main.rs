@@ -337,6 +337,34 @@ fn plot(run: &Run, args: &Args) -> Result<(), String> {
     Ok(())
 }
 
+/// Where a run of `scenario` logs, unless told not to: `<out>/<stem>.mcap`, or the ROS 2
+/// bag's folder `<out>/<stem>/`.
+fn log_path(args: &Args, scenario: &str) -> Option<PathBuf> {
+    let stem = file_stem(scenario);
+    (!args.no_log).then(|| match args.log_format {
+        LogFormat::Foxglove => args.out.join(format!("{stem}.mcap")),
+        LogFormat::Ros2 => args.out.join(&stem),
+    })
+}
+
+/// The log's format and live server, as the flags ask.
+fn log_options(args: &Args) -> LogOptions {
+    LogOptions {
+        format: args.log_format,
+        live: args.live,
+    }
+}
+
+/// Says where the live view is, with the Foxglove layout for it.
+fn announce_live(args: &Args, layout: &str) {
+    if let Some(address) = args.live {
+        println!(
+            "tpik: live at ws://{address}: in Foxglove, Open connection > Foxglove WebSocket \
+             (layout: {layout})"
+        );
+    }
+}
+
 /// Two agents carrying one object: the run, its summary and its log (Foxglove MCAP).
 fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
     let error = |message: &dyn std::fmt::Display| {
@@ -383,24 +411,12 @@ fn cooperate(args: &Args, scenario: Scenario) -> ExitCode {
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description
     );
-    let stem = file_stem(&scenario.name);
-    let log = (!args.no_log).then(|| match args.log_format {
-        LogFormat::Foxglove => args.out.join(format!("{stem}.mcap")),
-        LogFormat::Ros2 => args.out.join(&stem),
-    });
-    sim.log_with(LogOptions {
-        format: args.log_format,
-        live: args.live,
-    });
+    let log = log_path(args, &scenario.name);
+    sim.log_with(log_options(args));
     if args.speed.is_some() {
         sim.pace(args.speed);
     }
-    if let Some(address) = args.live {
-        println!(
-            "tpik: live at ws://{address}: in Foxglove, Open connection > Foxglove WebSocket \
-             (layout: docs/foxglove/tpik_coop.json)"
-        );
-    }
+    announce_live(args, "docs/foxglove/tpik_coop.json");
     if log.is_some()
         && let Err(e) = std::fs::create_dir_all(&args.out)
     {
@@ -546,24 +562,12 @@ fn simulate(args: &Args) -> ExitCode {
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description
     );
-    let stem = file_stem(&scenario.name);
-    let log = (!args.no_log).then(|| match args.log_format {
-        LogFormat::Foxglove => args.out.join(format!("{stem}.mcap")),
-        LogFormat::Ros2 => args.out.join(&stem),
-    });
-    sim.log_with(LogOptions {
-        format: args.log_format,
-        live: args.live,
-    });
+    let log = log_path(args, &scenario.name);
+    sim.log_with(log_options(args));
     if args.speed.is_some() {
         sim.pace(args.speed);
     }
-    if let Some(address) = args.live {
-        println!(
-            "tpik: live at ws://{address}: in Foxglove, Open connection > Foxglove WebSocket \
-             (layout: docs/foxglove/tpik.json)"
-        );
-    }
+    announce_live(args, "docs/foxglove/tpik.json");
     if (log.is_some() || !args.no_plots)
         && let Err(e) = std::fs::create_dir_all(&args.out)
     {

@@ -80,57 +80,57 @@ fn bad_flags_and_files_exit_2_naming_the_cause() {
         &["--stack on --model"],
     );
     // cooperating: the agent, its addresses, the object's level, the policy
-    let coop = |extra: &[&str]| {
+    let coop = |bind: &str, peer: &str, extra: &[&str], needles: &[&str]| {
         let mut a = vec![
             "--stack",
             "config/trident_coop.toml",
             "--coop-bind",
-            "127.0.0.1:0",
+            bind,
             "--coop-peer",
-            "127.0.0.1:47499",
+            peer,
         ];
         a.extend_from_slice(extra);
-        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+        fails(&a, needles);
     };
+    let (any, peer) = ("127.0.0.1:0", "127.0.0.1:47499");
     fails(&["--agent", "c"], &["--agent", "`c`", "`a` or `b`"]);
     fails(
         &["--agent", "a"],
         &["--agent needs --coop-bind and --coop-peer"],
     );
     fails(&["--coop-rate", "5"], &["--agent"]);
-    let args = coop(&["--agent", "a", "--object-level", "pipe"]);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    fails(&args, &["--object-level \"pipe\"", "no level"]);
-    let args = coop(&["--agent", "b", "--stale-after", "0"]);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    fails(&args, &["--stale-after", "above 0"]);
-    let args = coop(&["--agent", "b", "--coop-rate", "-1"]);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    fails(&args, &["--coop-rate", "above 0"]);
-    let args = [
-        "--stack",
-        "config/trident_coop.toml",
-        "--agent",
-        "a",
-        "--coop-bind",
-        "127.0.0.1:0",
-        "--coop-peer",
+    coop(
+        any,
+        peer,
+        &["--agent", "a", "--object-level", "pipe"],
+        &["--object-level \"pipe\"", "no level"],
+    );
+    coop(
+        any,
+        peer,
+        &["--agent", "b", "--stale-after", "0"],
+        &["--stale-after", "above 0"],
+    );
+    coop(
+        any,
+        peer,
+        &["--agent", "b", "--coop-rate", "-1"],
+        &["--coop-rate", "above 0"],
+    );
+    coop(
+        any,
         "0.0.0.0:5000",
-    ];
-    fails(&args, &["--coop-peer 0.0.0.0:5000"]);
+        &["--agent", "a"],
+        &["--coop-peer 0.0.0.0:5000"],
+    );
     let taken = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap().to_string();
-    let args = [
-        "--stack",
-        "config/trident_coop.toml",
-        "--agent",
-        "a",
-        "--coop-bind",
+    coop(
         &addr,
-        "--coop-peer",
-        "127.0.0.1:47499",
-    ];
-    fails(&args, &[&format!("--coop-bind {addr}")]);
+        peer,
+        &["--agent", "a"],
+        &[&format!("--coop-bind {addr}")],
+    );
     // an address in use
     let taken = UdpSocket::bind("127.0.0.1:0").unwrap();
     let addr = taken.local_addr().unwrap().to_string();
