@@ -193,6 +193,8 @@ pub trait AnyController: Send + Sync {
     fn task_state(&self, i: usize) -> Option<(f64, f64)>;
     /// Each level's diagnostics at the last step.
     fn reports(&self) -> Vec<LevelReport<f64>>;
+    /// The `i`-th of [`reports`](Self::reports), without allocating (`None` past the last).
+    fn report(&self, i: usize) -> Option<LevelReport<f64>>;
     /// A cooperating agent's non-cooperative solve (see [`Controller::local`]); writes its
     /// `y` (length `n`).
     #[allow(clippy::too_many_arguments)]
@@ -260,6 +262,10 @@ impl<const N: usize> AnyController for TypedController<N> {
 
     fn reports(&self) -> Vec<LevelReport<f64>> {
         self.controller.reports().to_vec()
+    }
+
+    fn report(&self, i: usize) -> Option<LevelReport<f64>> {
+        self.controller.reports().get(i).copied()
     }
 
     fn local(

@@ -123,8 +123,38 @@ pub(crate) fn matrix_any(
     Ok((shape[0], shape[1]))
 }
 
-/// A 4×4 homogeneous transform as an isometry (its rotation block must be a rotation).
+/// How far from unit a `(position, quaternion)` pose's quaternion may be (tpik-rt's and
+/// tpik-ros2's bound on the wire).
+const UNIT_TOLERANCE: f64 = 1e-6;
+
+/// A pose: a 4×4 homogeneous transform (its rotation block must be a rotation), or a tuple
+/// `(position (3,), quaternion (4,) as x, y, z, w)`, the quaternion taken as given when it
+/// is a unit one to rounding (`tpik_core::model::pose_xyzw`, as tpik-rt and tpik-ros2 take
+/// theirs off the wire).
 pub(crate) fn pose(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<nalgebra::Isometry3<f64>> {
+    if let Ok(pair) = obj.cast::<pyo3::types::PyTuple>() {
+        if pair.len() != 2 {
+            return Err(value(format!(
+                "`{name}` as a tuple must be (position, quaternion), got {} items",
+                pair.len()
+            )));
+        }
+        let p = vector(&pair.get_item(0)?, &format!("{name}[0]"), Some(3))?;
+        let q = vector(&pair.get_item(1)?, &format!("{name}[1]"), Some(4))?;
+        if p.iter().chain(&q).any(|v| !v.is_finite()) {
+            return Err(value(format!("`{name}` holds NaN or infinite entries")));
+        }
+        let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > UNIT_TOLERANCE {
+            return Err(value(format!(
+                "`{name}[1]` must be a unit quaternion (x, y, z, w), its norm is {norm}"
+            )));
+        }
+        return Ok(tpik_core::model::pose_xyzw(
+            [p[0], p[1], p[2]],
+            [q[0], q[1], q[2], q[3]],
+        ));
+    }
     float_array(obj, name, 2)?;
     let a: PyReadonlyArray2<f64> = obj.extract()?;
     let m = a.as_array();

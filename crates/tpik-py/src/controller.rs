@@ -133,8 +133,9 @@ impl Controller {
         Self::build(robot, &stack, path)
     }
 
-    /// One control step: joint positions `q`, the vehicle's and the object's poses (4×4,
-    /// world), optionally the measured vehicle velocity (6,) for the arm-vehicle
+    /// One control step: joint positions `q`, the vehicle's and the object's poses (world:
+    /// 4×4, or `(position, quaternion x, y, z, w)` taken as tpik-rt and tpik-ros2 take a
+    /// pose off the wire), optionally the measured vehicle velocity (6,) for the arm-vehicle
     /// coordination, and the time (s, for action transitions). Returns y (n_dof,).
     #[pyo3(signature = (q, vehicle_pose, object_pose, vehicle_velocity = None, time = 0.0))]
     fn step<'py>(

@@ -17,7 +17,7 @@
 
 use core::fmt;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector6};
+use nalgebra::{Isometry3, Vector6};
 use tpik_core::coop::Message;
 
 /// The protocol version both messages carry; any other is rejected. Version 2 added the
@@ -191,21 +191,10 @@ impl Pose {
         }
     }
 
-    /// The isometry of the pose: the quaternion as sent when it is a unit one to rounding
-    /// (`|‖q‖² − 1| ≤ 4ε`: renormalizing it would only move its last bits, and the loop's
-    /// controller should see the bits the sender's did), normalized otherwise.
+    /// The isometry of the pose ([`tpik_core::model::pose_xyzw`]: the quaternion as sent
+    /// when it is a unit one to rounding, normalized otherwise).
     pub fn to_isometry(&self) -> Isometry3<f64> {
-        let [x, y, z, w] = self.orientation;
-        let q = Quaternion::new(w, x, y, z);
-        let rotation = if (q.norm_squared() - 1.0).abs() <= 4.0 * f64::EPSILON {
-            UnitQuaternion::new_unchecked(q)
-        } else {
-            UnitQuaternion::new_normalize(q)
-        };
-        Isometry3::from_parts(
-            Translation3::new(self.position[0], self.position[1], self.position[2]),
-            rotation,
-        )
+        tpik_core::model::pose_xyzw(self.position, self.orientation)
     }
 
     fn finite(&self) -> Result<(), (Field, usize)> {

@@ -12,13 +12,33 @@ mod manipulability;
 #[cfg(feature = "urdf")]
 pub mod urdf;
 
-use nalgebra::{Isometry3, Unit, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, Unit, UnitQuaternion, Vector3};
 
 pub use kinematics::Kinematics;
 pub use manipulability::{Manipulability, ManipulabilityRows};
 
 use crate::error::{Error, Result};
 use crate::scalar::Real;
+
+/// The pose of a position and a quaternion `[x, y, z, w]` (the order of ROS messages, of
+/// tpik-rt's protocol and of scipy): the quaternion as given when it is a unit one to
+/// rounding (`|‖q‖² − 1| ≤ 4ε`: renormalizing it would only move its last bits, and a
+/// controller fed over a wire should see the bits its sender's did), normalized otherwise.
+/// The caller rejects quaternions far from unit (tpik-rt and tpik-ros2 refuse them).
+pub fn pose_xyzw<T: Real>(position: [T; 3], orientation: [T; 4]) -> Isometry3<T> {
+    let [x, y, z, w] = orientation;
+    let q = Quaternion::new(w, x, y, z);
+    let four = T::one() + T::one() + T::one() + T::one();
+    let rotation = if (q.norm_squared() - T::one()).abs() <= four * T::EPSILON {
+        UnitQuaternion::new_unchecked(q)
+    } else {
+        UnitQuaternion::new_normalize(q)
+    };
+    Isometry3::from_parts(
+        Translation3::new(position[0], position[1], position[2]),
+        rotation,
+    )
+}
 
 /// How a frame moves relative to its parent.
 #[derive(Clone, Copy, Debug, PartialEq)]

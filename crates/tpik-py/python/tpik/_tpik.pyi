@@ -12,6 +12,8 @@ from . import sim as sim  # the native submodule tpik._tpik.sim, re-exported as 
 
 Array = npt.NDArray[np.float64]
 Frame = str | int
+# a 4×4 transform, or (position (3,), quaternion (4,) as x, y, z, w)
+Pose = Array | tuple[Array, Array]
 
 MAX_DOF: int
 __version__: str
@@ -156,8 +158,8 @@ class Controller:
     def step(
         self,
         q: Array,
-        vehicle_pose: Array,
-        object_pose: Array,
+        vehicle_pose: Pose,
+        object_pose: Pose,
         vehicle_velocity: Array | None = None,
         time: float = 0.0,
     ) -> Array: ...

@@ -1,0 +1,1 @@
+//! The simulator as a ROS 2 robot (written next).
