@@ -6,7 +6,8 @@
 //! `tpik --kinematic` is the earlier job: the grasp with `y` integrated as commanded.
 //!
 //! Each mode is a file of `modes/`: the mission (one robot), the cooperation (two agents),
-//! the campaign and the kinematic grasp; this file holds the flags and what they share.
+//! the campaign, the kinematic grasp and the simulated robot on ROS 2; this file holds the
+//! flags and what they share.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,6 +20,8 @@ mod modes {
     pub mod cooperation;
     pub mod kinematic;
     pub mod mission;
+    #[cfg(feature = "ros2")]
+    pub mod ros2;
 }
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -98,6 +101,39 @@ struct Args {
     /// run stops with an error.
     #[arg(long, value_name = "SECONDS", default_value_t = 1.0, requires = "hil")]
     hil_timeout: f64,
+    /// The simulated robot on ROS 2: its sensors published as its drivers would (joint
+    /// states, odometry, the object's pose, /tf, /clock, robot_description) and its commands
+    /// taken from `joint_velocity_commands` and `vehicle_velocity_command`, paced at real
+    /// time (or --speed); the controller is whatever ROS 2 node commands it (tpik-ros2, say).
+    #[cfg(feature = "ros2")]
+    #[arg(long, conflicts_with_all = ["hil", "agent_stacks"])]
+    ros2: bool,
+    /// ROS 2: the DDS domain (default: ROS_DOMAIN_ID, else 0).
+    #[cfg(feature = "ros2")]
+    #[arg(long, value_name = "ID", requires = "ros2")]
+    domain_id: Option<u16>,
+    /// ROS 2: the bus's frames, `enu` (ENU world, FLU body) or `ned` (NED world, FRD body).
+    #[cfg(feature = "ros2")]
+    #[arg(long, value_name = "FRAMES", default_value = "enu", requires = "ros2")]
+    frames: tpik_ros2::Frames,
+    /// ROS 2: the world frame's name.
+    #[cfg(feature = "ros2")]
+    #[arg(long, value_name = "FRAME", default_value = "world", requires = "ros2")]
+    world_frame: String,
+    /// ROS 2: wait this long for a controller (a publisher on each command topic, a
+    /// subscriber of the joint states) before the run starts; 0: start at once.
+    #[cfg(feature = "ros2")]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 30.0,
+        requires = "ros2"
+    )]
+    ros2_wait: f64,
+    /// ROS 2: zero the commands when none came for this long (simulated s).
+    #[cfg(feature = "ros2")]
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.5, requires = "ros2")]
+    command_timeout: f64,
     /// Run the kinematic grasp instead (no dynamics) and print its activation table.
     #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set", "hil", "agent_stacks"])]
     kinematic: bool,

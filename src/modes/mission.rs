@@ -196,6 +196,15 @@ pub fn main(args: &Args) -> ExitCode {
         }
         println!("tpik: the controller is the tpik-rt loop at {server} (hardware in the loop)");
     }
+    #[cfg(feature = "ros2")]
+    let ros2 = if args.ros2 {
+        match crate::modes::ros2::attach(&mut sim, args) {
+            Ok(counts) => Some(counts),
+            Err(e) => return error(&e),
+        }
+    } else {
+        None
+    };
     println!(
         "tpik: scenario {} (seed {}, at most {} s): {}",
         scenario.name, scenario.seed, scenario.duration, scenario.description
@@ -221,6 +230,10 @@ pub fn main(args: &Args) -> ExitCode {
     match result {
         Ok(run) => {
             summary(&run, &scenario);
+            #[cfg(feature = "ros2")]
+            if let Some(counts) = &ros2 {
+                crate::modes::ros2::report(counts);
+            }
             if let Some(p) = written {
                 println!("log: {p}");
             }

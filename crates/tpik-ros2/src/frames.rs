@@ -72,6 +72,15 @@ impl Frames {
         [l[0], l[1], l[2], a[0], a[1], a[2]]
     }
 
+    /// A frame's pose relative to the vehicle's body (a link's): its attitude, `q_D ⊗ q`,
+    /// either way (its position: [`body`](Self::body)).
+    pub fn body_quaternion(self, [x, y, z, w]: [f64; 4]) -> [f64; 4] {
+        match self {
+            Self::Enu => [x, y, z, w],
+            Self::Ned => [w, -z, y, -x],
+        }
+    }
+
     /// A vehicle's attitude (world from body), `[x, y, z, w]`, either way.
     pub fn vehicle_quaternion(self, q: [f64; 4]) -> [f64; 4] {
         match self {
@@ -146,6 +155,9 @@ mod tests {
             let want = m(C) * r;
             let got = rotation(world_quaternion(q));
             assert!((got - want).norm() < 1e-15, "world {q:?}: {got} vs {want}");
+            let want = m(D) * r;
+            let got = rotation(Frames::Ned.body_quaternion(q));
+            assert!((got - want).norm() < 1e-15, "body {q:?}: {got} vs {want}");
         }
     }
 

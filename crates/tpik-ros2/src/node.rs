@@ -196,7 +196,8 @@ impl Participant {
         name: &str,
         qos: &QosProfile,
     ) -> Result<ros2_client::dds::rustdds::Topic, NodeError> {
-        let parsed = Name::parse(name)
+        let full = resolve(self.node.namespace(), name);
+        let parsed = Name::parse(&full)
             .map_err(|e| NodeError::Config(format!("topic name {name:?}: {e:?}")))?;
         let (package, type_name) = M::TYPE;
         self.node
@@ -233,6 +234,16 @@ impl Drop for Participant {
     fn drop(&mut self) {
         self.node.stop_spinner();
     }
+}
+
+/// A topic name resolved against the node's namespace, as rcl does: an absolute name as it
+/// is, a relative one under the namespace (ros2-client would give `//name` under `/`).
+pub fn resolve(namespace: &str, name: &str) -> String {
+    if name.starts_with('/') {
+        return name.to_owned();
+    }
+    let ns = namespace.trim_end_matches('/');
+    format!("{ns}/{name}")
 }
 
 /// Every pending message of `sub`, oldest first, into `f`; decode errors counted.
@@ -433,6 +444,7 @@ pub fn run(
         if !run_cycle {
             continue;
         }
+        let steps = control.counters().steps;
         let c = control.cycle(now);
         let a2 = alloc::thread();
         let sent = [
@@ -445,7 +457,7 @@ pub fn run(
         publish_errors += sent.iter().filter(|ok| !**ok).count() as u64;
         let a3 = alloc::thread();
         let done = Instant::now();
-        if control.counters().steps > 0 && control.compute_ns() > 0 {
+        if control.counters().steps > steps {
             step_h.record(control.compute_ns());
         }
         cycle_h.record(u64::try_from((done - now).as_nanos()).unwrap_or(u64::MAX));
@@ -466,4 +478,17 @@ pub fn run(
         cycle: cycle_h.stats(),
         allocations: counting.then(|| phase_allocations.map(per)),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::resolve;
+
+    #[test]
+    fn names_resolve_as_rcl_resolves_them() {
+        assert_eq!(resolve("/", "joint_states"), "/joint_states");
+        assert_eq!(resolve("/", "tpik/diagnostics"), "/tpik/diagnostics");
+        assert_eq!(resolve("/auv", "joint_states"), "/auv/joint_states");
+        assert_eq!(resolve("/auv", "/odometry"), "/odometry");
+    }
 }

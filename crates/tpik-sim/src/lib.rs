@@ -8,6 +8,8 @@
 //! - [`thrusters`]: the vehicle's thrusters, their allocation, saturation and lag;
 //! - [`cooperative`]: two I-AUVs carrying one object over a slow, lossy acoustic link;
 //! - [`log`]: MCAP logs with Foxglove's schemas;
+//! - [`bridge`]: a controller over a bus (the ROS 2 robot of `tpik --ros2`), fed the
+//!   sensors' readings as they update;
 //! - [`campaign`]: many runs (seeds × swept fields) on every core, one row each;
 //! - `remote` (feature `hil`): hardware in the loop, the controller in a `tpik-rt` process.
 
@@ -15,6 +17,7 @@
 
 pub use tpik_core as core;
 
+pub mod bridge;
 pub mod campaign;
 pub mod convert;
 pub mod cooperative;

@@ -96,6 +96,8 @@ pub struct Simulation {
     /// Hardware in the loop: the controller in another process.
     #[cfg(feature = "hil")]
     remote: Option<crate::remote::Remote>,
+    /// A controller over a bus ([`Simulation::drive_over`]).
+    bridge: Option<Box<dyn crate::bridge::Bridge>>,
     /// How [`Simulation::run`] logs ([`Simulation::log_with`]).
     log_options: crate::log::LogOptions,
     /// Simulated seconds per wall-clock second, when the run is paced.
@@ -314,6 +316,7 @@ impl Simulation {
             kcl_record: None,
             #[cfg(feature = "hil")]
             remote: None,
+            bridge: None,
             log_options: crate::log::LogOptions::default(),
             pace: None,
         })
@@ -383,14 +386,44 @@ impl Simulation {
         let camera_true = vehicle_true * self.camera;
         let camera_estimate = self.navigation.pose() * self.camera;
         let object = self.scenario.object_pose();
-        self.vision_changed |= self
+        let seen_now = self
             .vision
             .update(t, &camera_true, &object, &camera_estimate);
+        self.vision_changed |= seen_now;
+
+        // a controller over a bus: the readings out as they update, its newest command in
+        if let Some(bridge) = self.bridge.as_mut() {
+            let n = self.y.len();
+            let joints = k.is_multiple_of(self.periods.joints);
+            let torques = joints.then(|| self.plant.joint_torques());
+            bridge.publish(&crate::bridge::Readings {
+                time: t,
+                joints: torques.map(|effort| crate::bridge::Joints {
+                    q: self.encoders.q(),
+                    qdot: self.encoders.qdot(),
+                    effort,
+                }),
+                navigation: k
+                    .is_multiple_of(self.periods.navigation)
+                    .then(|| (self.navigation.pose(), self.navigation.velocity())),
+                vision: seen_now
+                    .then(|| self.vision.estimate().zip(self.vision.estimate_time()))
+                    .flatten()
+                    .map(|(pose, at)| (at, pose)),
+                truth: (vehicle_true, object),
+            })?;
+            bridge.command(t, &mut self.y[..n - 6], &mut self.vehicle_reference)?;
+            for i in 0..6 {
+                self.y[n - 6 + i] = self.vehicle_reference[i];
+            }
+        }
 
         // the kinematic control layer, from the sensors
         let mut sample = None;
         if k.is_multiple_of(self.periods.kcl) {
-            if let Some(seen) = self.vision.estimate() {
+            if self.bridge.is_none()
+                && let Some(seen) = self.vision.estimate()
+            {
                 let action = self.start_action.take();
                 if let Some(a) = action {
                     self.controller.set_action(a, t)?;
@@ -485,6 +518,20 @@ impl Simulation {
     pub fn drive_remotely(&mut self, remote: crate::remote::Remote) {
         self.start_action = None;
         self.remote = Some(remote);
+    }
+
+    /// From now on the kinematic control layer is on the other side of `bridge` (a ROS 2
+    /// controller, say): the sensors' readings go out as they update, its commands come in
+    /// whenever they come, and the run's activations are not known here (zero). The
+    /// scenario's starting action is the bridge's controller's to choose.
+    pub fn drive_over(&mut self, bridge: Box<dyn crate::bridge::Bridge>) {
+        self.start_action = None;
+        self.bridge = Some(bridge);
+    }
+
+    /// The robot's model (its kinematics), as the controller and the bridge know it.
+    pub fn robot(&self) -> Arc<dyn AnyRobot> {
+        Arc::clone(&self.robot)
     }
 
     /// How [`run`](Self::run) writes its log: the format, and the live server that shows the
