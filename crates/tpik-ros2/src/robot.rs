@@ -229,7 +229,7 @@ impl RosRobot {
             }
             if Instant::now() >= deadline || stop.load(Ordering::Relaxed) {
                 return Err(NodeError::Config(format!(
-                    "no controller on the bus within {:.1} s: nobody on {} (start one, e.g. tpik-ros2, or --ros2-wait 0 to start without)",
+                    "no controller on the bus within {:.1} s: nobody on {} (start one, e.g. tpik-ros2, or --ros2-wait 0 to start without; commands are reliable: a best-effort publisher matches no one)",
                     timeout.as_secs_f64(),
                     missing.join(", ")
                 )));
