@@ -289,7 +289,12 @@ fn robot_description(
             return Ok(text);
         }
         let now = Instant::now();
-        if now >= deadline || stop.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) {
+            return Err(NodeError::Config(format!(
+                "--robot-description: stopped before anything came on {topic:?}"
+            )));
+        }
+        if now >= deadline {
             return Err(NodeError::Config(format!(
                 "--robot-description: nothing on {topic:?} within {:.1} s{}",
                 timeout.as_secs_f64(),

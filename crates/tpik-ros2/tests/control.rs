@@ -242,7 +242,7 @@ type Spoil = (&'static str, Input, Fault, Box<dyn Fn(f64) -> Message>);
 
 enum Message {
     Joints(JointState),
-    Odometry(Odometry),
+    Odometry(Box<Odometry>),
     Object(PoseStamped),
 }
 
@@ -258,7 +258,7 @@ fn spoiled() -> Vec<Spoil> {
         Box::new(move |t| {
             let mut m = odometry(t, &vehicle_pose(), TWIST);
             f(&mut m);
-            Message::Odometry(m)
+            Message::Odometry(Box::new(m))
         })
     };
     let ob = |f: fn(&mut PoseStamped)| -> Box<dyn Fn(f64) -> Message> {
@@ -770,4 +770,102 @@ fn the_reference_steps_are_not_trivial() {
         )
         .unwrap();
     assert_ne!(y, y2);
+}
+
+mod any_joint_state {
+    use super::*;
+    use proptest::prelude::*;
+
+    thread_local! {
+        // the accepted cases of the proptest run on this thread
+        static ACCEPTED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    }
+
+    #[test]
+    fn both_outcomes_are_drawn() {
+        the_gate_takes_a_joint_state_exactly_when_it_is_good();
+        let accepted = ACCEPTED.get();
+        assert!(
+            accepted > 200 && accepted < 1800,
+            "{accepted} of 2000 accepted"
+        );
+    }
+
+    /// The model's joints shuffled, with names it does not have among them, then now and
+    /// then one dropped, one twice, or a near miss of a name.
+    fn names() -> impl Strategy<Value = Vec<String>> {
+        let all: Vec<String> = JOINTS.iter().map(|s| s.to_string()).collect();
+        (
+            Just(all).prop_shuffle(),
+            prop::collection::vec(prop::sample::select(vec!["gripper", "finger", ""]), 0..3),
+            0usize..12,
+            0usize..7,
+        )
+            .prop_map(|(mut names, extras, edit, at)| {
+                for e in extras {
+                    names.insert(at.min(names.len()), e.to_string());
+                }
+                match edit {
+                    0 => drop(names.remove(at)),
+                    1 => names.push(names[at].clone()),
+                    2 => names[at].push(' '),
+                    3 => names.clear(),
+                    _ => {}
+                }
+                names
+            })
+    }
+
+    fn value() -> impl Strategy<Value = f64> {
+        prop_oneof![40 => -3.0..3.0f64, 1 => Just(f64::NAN), 1 => Just(f64::INFINITY)]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// Whatever the message, the gate takes it exactly when an independent reading of
+        /// the rules says so, with the positions by name, and never panics.
+        #[test]
+        fn the_gate_takes_a_joint_state_exactly_when_it_is_good(
+            name in names(),
+            extra in prop_oneof![8 => Just(0i32), 1 => Just(-1i32), 1 => Just(1i32)],
+            velocity_len in prop::sample::select(vec![0usize, 1, 7, 12]),
+            values in prop::collection::vec(value(), 13),
+            sec in 0i32..3,
+        ) {
+            let n = name.len();
+            let len = (n as i32 + extra).max(0) as usize;
+            let position: Vec<f64> = values.iter().copied().cycle().take(len).collect();
+            let velocity = vec![0.0; if velocity_len == 7 { n } else { velocity_len }];
+            let m = JointState {
+                header: Header { stamp: Time { sec, nanosec: 0 }, frame_id: String::new() },
+                name: name.clone(),
+                position: position.clone(),
+                velocity: velocity.clone(),
+                effort: Vec::new(),
+            };
+            let mut gate = tpik_ros2::inputs::Gate::new(
+                &JOINTS.map(String::from), Frames::Enu, "world", "vehicle",
+            );
+            let r = gate.joint_state(&m, Instant::now());
+            let duplicate = (0..n).any(|i| name[..i].contains(&name[i]));
+            let lengths = position.len() == n && (velocity.is_empty() || velocity.len() == n);
+            let present = JOINTS.iter().all(|j| name.iter().any(|x| x == j));
+            let finite = name.iter().zip(&position)
+                .filter(|(x, _)| JOINTS.contains(&x.as_str()))
+                .all(|(_, p)| p.is_finite());
+            let good = !duplicate && lengths && present && finite;
+            prop_assert_eq!(r.is_ok(), good, "{:?} {:?}", m, r);
+            ACCEPTED.set(ACCEPTED.get() + u64::from(good));
+            if good {
+                for (i, j) in JOINTS.iter().enumerate() {
+                    let k = name.iter().position(|x| x == j).unwrap();
+                    prop_assert_eq!(gate.q[i].to_bits(), position[k].to_bits());
+                }
+            } else {
+                prop_assert_eq!(&gate.q, &vec![0.0; 7]);
+                prop_assert_eq!(gate.book.counters(Input::JointStates).rejected_total(), 1);
+            }
+        }
+    }
 }
