@@ -145,7 +145,7 @@ pub struct Slot {
     pub arrived: Option<Instant>,
     /// Set when the newest message was refused; cleared by the next accepted one.
     pub refused: Option<Fault>,
-    /// Messages accepted since the last [`Gate::take_news`].
+    /// Messages accepted since the last [`Book::take_news`].
     pub news: bool,
 }
 

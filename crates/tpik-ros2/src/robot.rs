@@ -127,6 +127,8 @@ pub struct RosRobot {
     robot: Arc<dyn AnyRobot>,
     /// Link names by frame (frame 0 is the vehicle).
     links: Vec<String>,
+    /// The vehicle's link (the odometry's child frame, the commands' frame).
+    vehicle_frame: String,
     joint_states: Publisher<JointState>,
     odometry: Publisher<Odometry>,
     object_pose: Publisher<PoseStamped>,
@@ -182,6 +184,7 @@ impl RosRobot {
                 effort: vec![0.0; n],
             },
             links: names.frames.clone(),
+            vehicle_frame: names.frames.first().cloned().unwrap_or_default(),
             robot: sim.robot(),
             participant: p,
             config,
@@ -288,8 +291,7 @@ impl RosRobot {
 impl Bridge for RosRobot {
     fn publish(&mut self, r: &Readings<'_>) -> Result<(), SimError> {
         let stamp = Time::from_seconds(r.time);
-        let world = self.config.world_frame.clone();
-        let vehicle_frame = self.links.first().cloned().unwrap_or_default();
+        let (world, vehicle_frame) = (&self.config.world_frame, &self.vehicle_frame);
         self.send(&self.clock, Clock { clock: stamp });
         if let Some(j) = r.joints {
             let m = &mut self.joint_message;
@@ -316,16 +318,12 @@ impl Bridge for RosRobot {
                 crate::msg::geometry_msgs::Twist::from_array(self.config.frames.twist(twist));
             self.send(&self.odometry, m);
             // the tree: the navigation's vehicle, the links from the encoders, the object
-            let mut transforms = vec![self.transform(
-                &world,
-                &vehicle_frame,
-                stamp,
-                self.pose_message(&pose, true),
-            )];
-            let q = self.joint_message.position.clone();
+            let mut transforms =
+                vec![self.transform(world, vehicle_frame, stamp, self.pose_message(&pose, true))];
+            let q = &self.joint_message.position;
             let f = self.config.frames;
             for (k, link) in self.links.iter().enumerate().skip(1) {
-                let Ok(local) = self.robot.pose(k, &q, &Isometry3::identity()) else {
+                let Ok(local) = self.robot.pose(k, q, &Isometry3::identity()) else {
                     continue;
                 };
                 let t = local.translation.vector;
@@ -334,10 +332,10 @@ impl Bridge for RosRobot {
                     position: Vector3::from_array(f.body([t.x, t.y, t.z])),
                     orientation: Quaternion::from_xyzw(f.body_quaternion([r.i, r.j, r.k, r.w])),
                 };
-                transforms.push(self.transform(&vehicle_frame, link, stamp, p));
+                transforms.push(self.transform(vehicle_frame, link, stamp, p));
             }
             transforms.push(self.transform(
-                &world,
+                world,
                 "object_truth",
                 stamp,
                 self.pose_message(&r.truth.1, false),
@@ -348,7 +346,7 @@ impl Bridge for RosRobot {
             let m = PoseStamped {
                 header: Header {
                     stamp: Time::from_seconds(taken),
-                    frame_id: world,
+                    frame_id: world.clone(),
                 },
                 pose: self.pose_message(&pose, false),
             };
@@ -369,12 +367,12 @@ impl Bridge for RosRobot {
             let ok = m.data.len() == qdot.len() && m.data.iter().all(|v| v.is_finite());
             joints = Some(ok.then_some(m.data));
         });
-        let vehicle_frame = self.links.first().cloned().unwrap_or_default();
+        let vehicle_frame = &self.vehicle_frame;
         let mut twist: Option<Option<[f64; 6]>> = None;
         drain(&self.vehicle_command, &mut errors, |m: TwistStamped| {
             let v = m.twist.to_array();
             let ok = v.iter().all(|x| x.is_finite())
-                && (m.header.frame_id == vehicle_frame || m.header.frame_id.is_empty());
+                && (m.header.frame_id == *vehicle_frame || m.header.frame_id.is_empty());
             twist = Some(ok.then_some(v));
         });
         let mut refused = errors > 0;
