@@ -10,22 +10,6 @@ use tpik_ros2::robot::{CommandCounts, RobotConfig, RosRobot};
 
 use crate::Args;
 
-/// ROS_DOMAIN_ID, as ROS reads it (ros2-client does not).
-fn domain_id(flag: Option<u16>) -> Result<u16, String> {
-    if let Some(d) = flag {
-        return Ok(d);
-    }
-    match std::env::var("ROS_DOMAIN_ID") {
-        Ok(v) if !v.trim().is_empty() => v
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .ok_or_else(|| format!("ROS_DOMAIN_ID={v:?}: expected a domain from 0 to 232")),
-        _ => Ok(0),
-    }
-}
-
 /// Puts `sim`'s robot on the bus, waits for a controller, and hands the kinematic layer to
 /// it; the run is paced (real time unless --speed). Returns the robot's command counts.
 pub fn attach(sim: &mut Simulation, args: &Args) -> Result<Arc<CommandCounts>, String> {
@@ -44,7 +28,7 @@ pub fn attach(sim: &mut Simulation, args: &Args) -> Result<Arc<CommandCounts>, S
     let config = RobotConfig {
         frames: args.frames,
         world_frame: args.world_frame.clone(),
-        domain_id: domain_id(args.domain_id)?,
+        domain_id: tpik_ros2::node::domain_id(args.domain_id)?,
         command_timeout: args.command_timeout,
         ..RobotConfig::default()
     };

@@ -210,7 +210,7 @@ def test_commands_are_the_controllers_step_to_the_bit(tmp_path, frames):
     finally:
         out = stop(node, log)
         peer.close()
-    assert f"{steps} steps" in out, out
+    assert f"steps {steps}," in out, out
     assert ("topic robot_description" in out) == by_description, out
 
 

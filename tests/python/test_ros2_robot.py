@@ -78,7 +78,7 @@ def test_the_mission_runs_as_two_processes_over_dds(tmp_path):
     ticks = [c.clock.sec + c.clock.nanosec * 1e-9 for c in clock]
     assert ticks == sorted(ticks) and ticks[-1] >= t_dds, ticks[-5:]
     assert description and "<robot" in description[0].data
-    m = re.search(r"(\d+) steps", node_out)
+    m = re.search(r"steps (\d+),", node_out)
     assert m and int(m.group(1)) > 1000, node_out
 
 

@@ -130,6 +130,25 @@ pub struct Counters {
     pub unknown_actions: u64,
 }
 
+impl Counters {
+    /// Each count by its name in the diagnostics, in their order.
+    pub fn fields(&self) -> [(&'static str, u64); 11] {
+        [
+            ("cycles", self.cycles),
+            ("steps", self.steps),
+            ("held", self.held),
+            ("zero", self.zero),
+            ("zero.refused", self.zero_refused),
+            ("zero.waiting", self.zero_waiting),
+            ("zero.stale", self.zero_stale),
+            ("zero.object_stale", self.zero_object_stale),
+            ("controller_errors", self.controller_errors),
+            ("actions", self.actions),
+            ("unknown_actions", self.unknown_actions),
+        ]
+    }
+}
+
 /// What a cycle sends.
 #[derive(Clone, Debug, Default)]
 pub struct Commands {
@@ -144,19 +163,6 @@ pub struct Commands {
 
 /// Keys of the first diagnostic status, in order.
 const INPUT_KEYS: [&str; 3] = ["stamp.joint_states", "stamp.odometry", "stamp.object_pose"];
-const COUNTER_KEYS: [&str; 11] = [
-    "cycles",
-    "steps",
-    "held",
-    "zero",
-    "zero.refused",
-    "zero.waiting",
-    "zero.stale",
-    "zero.object_stale",
-    "controller_errors",
-    "actions",
-    "unknown_actions",
-];
 const LEVEL_KEYS: [&str; 10] = [
     "active_rows",
     "rank",
@@ -522,20 +528,7 @@ impl Control {
             }
         }
         put(format_args!("{}", self.compute_ns / 1000));
-        let c = &self.counters;
-        for x in [
-            c.cycles,
-            c.steps,
-            c.held,
-            c.zero,
-            c.zero_refused,
-            c.zero_waiting,
-            c.zero_stale,
-            c.zero_object_stale,
-            c.controller_errors,
-            c.actions,
-            c.unknown_actions,
-        ] {
+        for (_, x) in self.counters.fields() {
             put(format_args!("{x}"));
         }
         for input in Input::ALL {
@@ -606,7 +599,7 @@ fn diagnostics_layout(hardware: &str, tasks: &[String], levels: &[String]) -> Di
     let mut node = vec![key("reason"), key("refused"), key("action")];
     node.extend(INPUT_KEYS.iter().map(|k| key(*k)));
     node.push(key("compute_us"));
-    node.extend(COUNTER_KEYS.iter().map(|k| key(*k)));
+    node.extend(Counters::default().fields().iter().map(|(k, _)| key(*k)));
     for input in Input::ALL {
         for what in ["received", "accepted", "extra_joints"] {
             node.push(key(format!("{}.{what}", input.name())));

@@ -21,10 +21,10 @@ use nalgebra::Isometry3;
 
 use crate::frames::Frames;
 use crate::line::Line;
-use crate::msg::Time;
-use crate::msg::geometry_msgs::PoseStamped;
+use crate::msg::geometry_msgs::{Pose, PoseStamped};
 use crate::msg::nav_msgs::Odometry;
 use crate::msg::sensor_msgs::JointState;
+use crate::msg::{Header, Time};
 
 /// How far from unit a quaternion may be (tpik-rt's bound).
 pub const UNIT_TOLERANCE: f64 = 1e-6;
@@ -407,53 +407,53 @@ impl Gate {
     /// The vehicle's odometry: its pose in the world frame, its twist in its own.
     pub fn odometry(&mut self, m: &Odometry, now: Instant) -> Result<(), Rejection> {
         let input = Input::Odometry;
-        let book = &mut self.book;
-        book.receive(input, m.header.stamp)?;
-        book.frame(
-            input,
-            "header.frame_id",
-            &m.header.frame_id,
-            &self.world_frame,
-        )?;
-        book.frame(
+        let v = m.twist.twist.to_array();
+        let (p, q) = self.world_pose(input, &m.header, &m.pose.pose, ("twist", &v))?;
+        self.book.frame(
             input,
             "child_frame_id",
             &m.child_frame_id,
             &self.vehicle_frame,
         )?;
-        let p = m.pose.pose.position.to_array();
-        let q = m.pose.pose.orientation.to_xyzw();
-        let v = m.twist.twist.to_array();
-        book.finite(
-            input,
-            &[("position", &p), ("orientation", &q), ("twist", &v)],
-        )?;
-        book.unit(input, q)?;
         let f = self.frames;
         self.vehicle = tpik_core::model::pose_xyzw(f.position(p), f.vehicle_quaternion(q));
         self.vehicle_velocity = f.twist(v);
-        book.accept(input, m.header.stamp, now);
+        self.book.accept(input, m.header.stamp, now);
         Ok(())
     }
 
     /// The object's pose in the world frame.
     pub fn object_pose(&mut self, m: &PoseStamped, now: Instant) -> Result<(), Rejection> {
         let input = Input::ObjectPose;
+        let (p, q) = self.world_pose(input, &m.header, &m.pose, ("", &[]))?;
+        let f = self.frames;
+        self.object = tpik_core::model::pose_xyzw(f.position(p), f.world_quaternion(q));
+        self.book.accept(input, m.header.stamp, now);
+        Ok(())
+    }
+
+    /// What every pose in the world frame is checked for: its stamp, its frame, a NaN or an
+    /// infinity in it (or in `also`, another of the message's arrays), a non-unit
+    /// quaternion. Returns its position and quaternion as sent.
+    fn world_pose(
+        &mut self,
+        input: Input,
+        header: &Header,
+        pose: &Pose,
+        also: (&str, &[f64]),
+    ) -> Result<([f64; 3], [f64; 4]), Rejection> {
         let book = &mut self.book;
-        book.receive(input, m.header.stamp)?;
+        book.receive(input, header.stamp)?;
         book.frame(
             input,
             "header.frame_id",
-            &m.header.frame_id,
+            &header.frame_id,
             &self.world_frame,
         )?;
-        let p = m.pose.position.to_array();
-        let q = m.pose.orientation.to_xyzw();
-        book.finite(input, &[("position", &p), ("orientation", &q)])?;
+        let p = pose.position.to_array();
+        let q = pose.orientation.to_xyzw();
+        book.finite(input, &[("position", &p), ("orientation", &q), also])?;
         book.unit(input, q)?;
-        let f = self.frames;
-        self.object = tpik_core::model::pose_xyzw(f.position(p), f.world_quaternion(q));
-        book.accept(input, m.header.stamp, now);
-        Ok(())
+        Ok((p, q))
     }
 }

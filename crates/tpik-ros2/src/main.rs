@@ -104,22 +104,6 @@ fn seconds(s: f64) -> Duration {
     Duration::try_from_secs_f64(s).unwrap_or(Duration::MAX)
 }
 
-/// ROS_DOMAIN_ID, as ROS reads it (ros2-client does not).
-fn domain_id(flag: Option<u16>) -> Result<u16, String> {
-    if let Some(d) = flag {
-        return Ok(d);
-    }
-    match std::env::var("ROS_DOMAIN_ID") {
-        Ok(v) if !v.trim().is_empty() => v
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .ok_or_else(|| format!("ROS_DOMAIN_ID={v:?}: expected a domain from 0 to 232")),
-        _ => Ok(0),
-    }
-}
-
 fn config(args: Args) -> Result<NodeConfig, String> {
     let mut topics = Topics::default();
     for rule in &args.remap {
@@ -148,7 +132,7 @@ fn config(args: Args) -> Result<NodeConfig, String> {
         } else {
             Trigger::Timer
         },
-        domain_id: domain_id(args.domain_id)?,
+        domain_id: tpik_ros2::node::domain_id(args.domain_id)?,
         namespace: args.namespace,
         name: args.node_name,
         topics,
@@ -160,18 +144,8 @@ fn config(args: Args) -> Result<NodeConfig, String> {
 fn print(summary: &Summary) {
     let c = &summary.counters;
     let us = |ns: u64| ns as f64 / 1e3;
-    eprintln!(
-        "tpik-ros2: {} cycles, {} steps, {} held, {} zero ({} refused, {} waiting, {} stale, {} object stale, {} controller errors)",
-        c.cycles,
-        c.steps,
-        c.held,
-        c.zero,
-        c.zero_refused,
-        c.zero_waiting,
-        c.zero_stale,
-        c.zero_object_stale,
-        c.controller_errors
-    );
+    let counts: Vec<String> = c.fields().iter().map(|(k, v)| format!("{k} {v}")).collect();
+    eprintln!("tpik-ros2: {}", counts.join(", "));
     for (name, k) in ["joint_states", "odometry", "object_pose"]
         .iter()
         .zip(&summary.inputs)

@@ -236,6 +236,23 @@ impl Drop for Participant {
     }
 }
 
+/// The DDS domain: `flag` if given, else ROS_DOMAIN_ID as ROS reads it (ros2-client does
+/// not), else 0.
+pub fn domain_id(flag: Option<u16>) -> Result<u16, String> {
+    if let Some(d) = flag {
+        return Ok(d);
+    }
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(v) if !v.trim().is_empty() => v
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or_else(|| format!("ROS_DOMAIN_ID={v:?}: expected a domain from 0 to 232")),
+        _ => Ok(0),
+    }
+}
+
 /// A topic name resolved against the node's namespace, as rcl does: an absolute name as it
 /// is, a relative one under the namespace (ros2-client would give `//name` under `/`).
 pub fn resolve(namespace: &str, name: &str) -> String {

@@ -20,17 +20,8 @@ use tpik_ros2::msg::{Header, Time};
 #[global_allocator]
 static ALLOCATOR: tpik_rt::alloc::Counting = tpik_rt::alloc::Counting;
 
-const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../urdf/trident.urdf");
-const STACK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/trident.toml");
-const JOINTS: [&str; 7] = [
-    "shoulder_yaw",
-    "shoulder_pitch",
-    "upper_arm_roll",
-    "elbow",
-    "forearm_roll",
-    "wrist_pitch",
-    "wrist_roll",
-];
+mod common;
+use common::{JOINTS, STACK, URDF};
 const Q: [f64; 7] = [0.1, 0.5, -0.05, 1.2, 0.02, -0.6, 0.3];
 const TWIST: [f64; 6] = [0.05, -0.02, 0.01, 0.003, -0.004, 0.02];
 

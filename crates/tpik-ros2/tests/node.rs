@@ -18,17 +18,8 @@ use tpik_ros2::topics;
 #[global_allocator]
 static ALLOCATOR: tpik_rt::alloc::Counting = tpik_rt::alloc::Counting;
 
-const URDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../urdf/trident.urdf");
-const STACK: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/trident.toml");
-const JOINTS: [&str; 7] = [
-    "shoulder_yaw",
-    "shoulder_pitch",
-    "upper_arm_roll",
-    "elbow",
-    "forearm_roll",
-    "wrist_pitch",
-    "wrist_roll",
-];
+mod common;
+use common::{JOINTS, STACK, URDF};
 const HANG: Duration = Duration::from_secs(60);
 
 fn domain(offset: u16) -> u16 {
