@@ -127,12 +127,19 @@ struct Args {
         long,
         value_name = "SECONDS",
         default_value_t = 30.0,
-        requires = "ros2"
+        requires = "ros2",
+        allow_negative_numbers = true
     )]
     ros2_wait: f64,
     /// ROS 2: zero the commands when none came for this long (simulated s).
     #[cfg(feature = "ros2")]
-    #[arg(long, value_name = "SECONDS", default_value_t = 0.5, requires = "ros2")]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 0.5,
+        requires = "ros2",
+        allow_negative_numbers = true
+    )]
     command_timeout: f64,
     /// Run the kinematic grasp instead (no dynamics) and print its activation table.
     #[arg(long, conflicts_with_all = ["scenario", "out", "no_log", "no_plots", "set", "hil", "agent_stacks"])]

@@ -420,3 +420,52 @@ fn agent_stacks_are_written_for_tpik_rt_and_hil_takes_one_loop_per_agent() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn ros2_without_a_controller_exits_2_naming_what_nobody_is_on() {
+    let run = tpik(&[
+        "--ros2",
+        "--domain-id",
+        "231",
+        "--ros2-wait",
+        "0.5",
+        "--no-log",
+        "--no-plots",
+    ]);
+    let stdout = text(&run.stdout);
+    let stderr = text(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(
+        stdout.contains("on ROS 2 (domain 231, frames enu)"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("no controller on the bus within 0.5 s")
+            && stderr.contains("joint_velocity_commands, vehicle_velocity_command"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn ros2_flags_out_of_range_or_out_of_place_exit_2() {
+    for (args, words) in [
+        (
+            &["--ros2", "--command-timeout", "0"][..],
+            "--command-timeout 0",
+        ),
+        (&["--ros2", "--ros2-wait", "-1"][..], "--ros2-wait -1"),
+        (&["--ros2", "--frames", "xyz"][..], "`xyz`"),
+        (&["--frames", "ned"][..], "--ros2"),
+        (
+            &["--ros2", "--scenario", "cooperative_transport"][..],
+            "two agents",
+        ),
+    ] {
+        let mut all = args.to_vec();
+        all.extend(["--no-log", "--no-plots", "--domain-id", "230"]);
+        let run = tpik(&all);
+        let stderr = text(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(words), "{args:?}: {stderr}");
+    }
+}

@@ -168,6 +168,10 @@ pub fn main(args: &Args) -> ExitCode {
         Err(e) => return error(&e),
     };
     if scenario.cooperation.is_some() {
+        #[cfg(feature = "ros2")]
+        if args.ros2 {
+            return error(&"--ros2: a scenario of one robot (this one has two agents)");
+        }
         return crate::modes::cooperation::main(args, scenario);
     }
     let mut sim = match Simulation::new(scenario.clone()) {

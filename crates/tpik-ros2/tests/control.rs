@@ -860,3 +860,58 @@ mod any_joint_state {
         }
     }
 }
+
+#[test]
+fn a_state_the_controller_cannot_solve_zeroes_the_command_and_is_counted() {
+    let mut c = control(Settings::default());
+    let t0 = Instant::now();
+    feed(&mut c, 1.0, t0);
+    c.cycle(t0);
+    assert_eq!(c.reason(), Reason::Ok);
+    // finite, so the gate takes it, but beyond what the kinematics can square
+    let far = Isometry3::translation(1e300, 0.0, 3.0);
+    c.odometry(&odometry(1.1, &far, TWIST), t0).unwrap();
+    c.cycle(t0);
+    assert_eq!(c.reason(), Reason::ControllerError);
+    assert_eq!(c.counters().controller_errors, 1);
+    assert_eq!(c.counters().zero, 1);
+    assert!(c.commands().joints.data.iter().all(|v| *v == 0.0));
+    assert!(c.y().iter().all(|v| *v == 0.0));
+    let d = &c.commands().diagnostics.status[0];
+    assert_eq!((d.level, d.message.as_str()), (2, "zero: controller_error"));
+    feed(&mut c, 1.2, t0);
+    c.cycle(t0);
+    assert_eq!(c.reason(), Reason::Ok);
+    assert_eq!(c.counters().steps, 2);
+}
+
+#[test]
+fn the_accessors_say_what_the_step_did() {
+    let mut c = control(Settings::default());
+    assert_eq!(c.actions(), ["grasp".to_string()]);
+    assert_eq!(c.action(), None);
+    assert_eq!(c.compute_ns(), 0);
+    let mut r = reference();
+    let t0 = Instant::now();
+    feed(&mut c, 4.0, t0);
+    c.cycle(t0);
+    let mut y = [0.0; 13];
+    r.step(
+        &Q,
+        vehicle_pose(),
+        object_pose(),
+        Some(TWIST),
+        stamp(4.0).seconds(),
+        &mut y,
+    )
+    .unwrap();
+    assert_eq!(c.y(), &y[..]);
+    // a step takes time: more than a nanosecond, whatever the machine
+    assert!(c.compute_ns() > 1);
+    assert_eq!(c.action(), None);
+    // zero commands: y too
+    c.cycle(t0 + Duration::from_secs(5));
+    assert!(c.y().iter().all(|v| *v == 0.0));
+    assert_eq!(c.counters().zero, 1);
+    assert_eq!(c.counters().zero_stale, 1);
+}
