@@ -328,16 +328,6 @@ impl Gate {
         self.frames
     }
 
-    /// The world frame's name.
-    pub fn world_frame(&self) -> &str {
-        &self.world_frame
-    }
-
-    /// The vehicle's frame name.
-    pub fn vehicle_frame(&self) -> &str {
-        &self.vehicle_frame
-    }
-
     /// A joint state: the model's joints by name, in any order, others ignored.
     pub fn joint_state(&mut self, m: &JointState, now: Instant) -> Result<(), Rejection> {
         let input = Input::JointStates;

@@ -29,11 +29,6 @@ impl Line {
         &self.text
     }
 
-    /// The `String` it is (for a message field), cleared and refilled in place.
-    pub fn string_mut(&mut self) -> &mut String {
-        &mut self.text
-    }
-
     /// Writes `args` into `s` without growing it (what does not fit is cut).
     pub fn write_into(s: &mut String, args: fmt::Arguments<'_>) {
         let mut w = Bounded(s);
@@ -72,19 +67,33 @@ mod tests {
     use std::fmt::Write;
 
     #[test]
-    fn cuts_instead_of_growing() {
+    fn cuts_at_its_capacity_instead_of_growing() {
         let mut l = Line::with_capacity(8);
-        let cap = l.string_mut().capacity();
-        let _ = write!(l, "{}", "é".repeat(cap));
-        assert!(l.as_str().len() <= cap);
-        assert_eq!(l.string_mut().capacity(), cap);
-        assert!(l.as_str().chars().all(|c| c == 'é'));
-        l.clear();
+        let cap = l.text.capacity();
         write!(l, "ab").unwrap();
-        assert_eq!(l.as_str(), "ab");
-        let mut s = String::with_capacity(4);
+        // what is left after "ab", then the rest cut
+        assert!(write!(l, "{}", "x".repeat(cap)).is_err());
+        assert_eq!(l.as_str(), format!("ab{}", "x".repeat(cap - 2)));
+        assert_eq!(l.text.capacity(), cap);
+        l.clear();
+        assert_eq!(l.as_str(), "");
+        assert_eq!(l.text.capacity(), cap);
+    }
+
+    #[test]
+    fn cuts_at_a_character_boundary() {
+        // an odd room for two-byte characters: the last one does not fit and is left out
+        let mut l = Line::with_capacity(8);
+        let cap = l.text.capacity();
+        write!(l, "a").unwrap();
+        let _ = write!(l, "{}", "é".repeat(cap));
+        let room = cap - 1;
+        assert_eq!(l.as_str(), format!("a{}", "é".repeat(room / 2)));
+        // three-byte characters two bytes short of a fit
+        let mut s = String::with_capacity(8);
         let cap = s.capacity();
-        Line::write_into(&mut s, format_args!("{}", "x".repeat(cap + 3)));
-        assert_eq!(s.len(), cap);
+        Line::write_into(&mut s, format_args!("{}", "€".repeat(cap)));
+        assert_eq!(s, "€".repeat(cap / 3));
+        assert_eq!(s.capacity(), cap);
     }
 }

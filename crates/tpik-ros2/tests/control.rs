@@ -490,6 +490,10 @@ fn the_message_names_what_was_wrong() {
         c.gate().book.detail.as_str(),
         "joint_states: the model's joint \"elbow\" is missing"
     );
+    assert!(c.joint_state(&m, t0).is_err());
+    c.joint_state(&joint_state(1.0, &Q), t0).unwrap();
+    let k = c.gate().book.counters(Input::JointStates);
+    assert_eq!((k.received, k.accepted, k.rejected_total()), (3, 1, 2));
     let mut o = odometry(1.0, &vehicle_pose(), TWIST);
     o.child_frame_id = "base_link".into();
     assert!(c.odometry(&o, t0).is_err());

@@ -23,7 +23,7 @@ use common::{JOINTS, STACK, URDF};
 const HANG: Duration = Duration::from_secs(60);
 
 fn domain(offset: u16) -> u16 {
-    50 + (std::process::id() as u16 % 20) * 5 + offset
+    40 + (std::process::id() as u16 % 20) * 8 + offset
 }
 
 fn config(domain: u16) -> NodeConfig {
@@ -388,4 +388,42 @@ fn settings_out_of_range_are_named() {
             .to_string();
         assert!(e.contains(words), "{e}");
     }
+}
+
+#[test]
+fn a_message_that_does_not_decode_is_counted_and_changes_nothing() {
+    let d = domain(5);
+    let summary = running(
+        NodeConfig {
+            trigger: Trigger::JointStates,
+            ..config(d)
+        },
+        |_| {
+            let c = Client::new(d, "joint_states");
+            c.wait_for_node();
+            // a String's bytes under JointState's type name: RustDDS cannot decode it
+            let mut p = Participant::join(d, "/", "garbler").unwrap();
+            let bad = p
+                .publisher::<JointState, Text>("joint_states", topics::sensor())
+                .unwrap();
+            let start = Instant::now();
+            while bad.get_subscription_count(&p.node) == 0 {
+                assert!(start.elapsed() < HANG);
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            std::thread::sleep(Duration::from_millis(300));
+            for _ in 0..5 {
+                bad.publish(Text {
+                    data: "\u{1}".into(),
+                })
+                .unwrap();
+            }
+            c.send(0);
+            let mut seen = Vec::new();
+            c.until(&mut seen, |s| s.iter().any(|d| value(d, "reason") == "ok"));
+        },
+    )
+    .unwrap();
+    assert!(summary.decode_errors >= 1, "{summary:?}");
+    assert_eq!(summary.inputs[0].received, 1);
 }

@@ -44,12 +44,11 @@ impl Time {
         if !t.is_finite() {
             return Self::default();
         }
-        let ns = (t * 1e9).round();
-        let ns = ns.clamp(
-            f64::from(i32::MIN) * 1e9,
-            f64::from(i32::MAX) * 1e9 + 999_999_999.0,
-        );
-        let ns = ns as i64;
+        // the range in integers: its top, 2^31 s less a nanosecond, is no f64 (it rounds up
+        // to 2^31 s, which wraps); `as` saturates at i64's range first
+        const MIN: i64 = i32::MIN as i64 * 1_000_000_000;
+        const MAX: i64 = i32::MAX as i64 * 1_000_000_000 + 999_999_999;
+        let ns = ((t * 1e9).round() as i64).clamp(MIN, MAX);
         Self {
             sec: ns.div_euclid(1_000_000_000) as i32,
             nanosec: ns.rem_euclid(1_000_000_000) as u32,
@@ -126,5 +125,63 @@ mod tests {
         );
         assert_eq!(Time::from_seconds(f64::NAN), Time::default());
         assert_eq!(Time { sec: 3, nanosec: 7 }.seconds(), 3.0 + 7.0 * 1e-9);
+    }
+
+    #[test]
+    fn seconds_beyond_the_wire_saturate() {
+        let top = Time {
+            sec: i32::MAX,
+            nanosec: 999_999_999,
+        };
+        assert_eq!(Time::from_seconds(1e12), top);
+        assert_eq!(
+            Time::from_seconds(f64::from(i32::MAX) + 0.5),
+            Time {
+                sec: i32::MAX,
+                nanosec: 500_000_000
+            }
+        );
+        assert_eq!(
+            Time::from_seconds(-1e12),
+            Time {
+                sec: i32::MIN,
+                nanosec: 0
+            }
+        );
+        assert_eq!(
+            Time::from_seconds(-3.25),
+            Time {
+                sec: -4,
+                nanosec: 750_000_000
+            }
+        );
+        assert_eq!(Time::from_seconds(f64::INFINITY), Time::default());
+        assert!(
+            top.valid()
+                && !Time {
+                    sec: 0,
+                    nanosec: 1_000_000_000
+                }
+                .valid()
+        );
+    }
+
+    // the covariance's 36 float64, through CDR as RustDDS encodes it
+    #[test]
+    fn a_covariance_goes_through_cdr() {
+        use super::nav_msgs::Odometry;
+        let mut m = Odometry::default();
+        for (i, c) in m.pose.covariance.iter_mut().enumerate() {
+            *c = i as f64 + 0.5;
+        }
+        m.twist.covariance[35] = -2.0;
+        m.child_frame_id = "vehicle".into();
+        let bytes = cdr_encoding::to_vec::<_, byteorder::LittleEndian>(&m).unwrap();
+        let (back, _) =
+            cdr_encoding::from_bytes::<Odometry, byteorder::LittleEndian>(&bytes).unwrap();
+        assert_eq!(back, m);
+        // 35 values where 36 are due: an error, not zeros
+        let short = &bytes[..bytes.len() - 8];
+        assert!(cdr_encoding::from_bytes::<Odometry, byteorder::LittleEndian>(short).is_err());
     }
 }
