@@ -20,7 +20,8 @@ static ALLOCATOR: tpik_rt::alloc::Counting = tpik_rt::alloc::Counting;
 
 mod common;
 use common::{JOINTS, STACK, URDF};
-const HANG: Duration = Duration::from_secs(60);
+/// A bound that catches a hang (discovery takes about a second).
+const HANG: Duration = Duration::from_secs(20);
 
 fn domain(offset: u16) -> u16 {
     40 + (std::process::id() as u16 % 20) * 8 + offset
@@ -154,12 +155,24 @@ fn value(d: &DiagnosticArray, key: &str) -> String {
         .clone()
 }
 
+/// Stops the node when dropped: after the test's closure, and when it panics too (else the
+/// scope would wait for the node forever).
+struct Stopper<'a>(&'a AtomicBool);
+
+impl Drop for Stopper<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
 fn running(config: NodeConfig, test: impl FnOnce(&AtomicBool)) -> Result<Summary, NodeError> {
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
         let node = s.spawn(|| node::run(&config, &stop, &mut |_| {}));
-        test(&stop);
-        stop.store(true, Ordering::Relaxed);
+        {
+            let _stopper = Stopper(&stop);
+            test(&stop);
+        }
         node.join().unwrap()
     })
 }

@@ -67,7 +67,7 @@ fn clock_joint_states_odometry_and_tf_as_a_robot_publishes_them() {
     ]
     .contains(&0)
     {
-        assert!(start.elapsed() < Duration::from_secs(60), "no discovery");
+        assert!(start.elapsed() < Duration::from_secs(20), "no discovery");
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(300));
@@ -175,4 +175,120 @@ fn clock_joint_states_odometry_and_tf_as_a_robot_publishes_them() {
     }
     assert!(checked > 40, "{checked} /tf messages checked");
     assert_eq!(Frames::default(), Frames::Enu);
+}
+
+#[test]
+fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
+    use tpik_ros2::msg::geometry_msgs::TwistStamped;
+    use tpik_ros2::msg::std_msgs::Float64MultiArray;
+    let overrides = [("duration".to_string(), toml::Value::Float(2.5))];
+    let mut sim = Simulation::new(Scenario::load("trident", &overrides).unwrap()).unwrap();
+    let config = RobotConfig {
+        domain_id: domain(1),
+        frames: Frames::Ned,
+        world_frame: "world_ned".into(),
+        ..RobotConfig::default()
+    };
+    let robot = RosRobot::new(&sim, config).unwrap();
+    let counts = robot.counts();
+    let mut p = Participant::join(domain(1), "/", "commander").unwrap();
+    let clock = p.subscribe::<Clock>("/clock", topics::sensor()).unwrap();
+    let joints = p
+        .publisher::<Float64MultiArray, Float64MultiArray>(
+            "joint_velocity_commands",
+            topics::command(),
+        )
+        .unwrap();
+    let vehicle = p
+        .publisher::<TwistStamped, TwistStamped>("vehicle_velocity_command", topics::command())
+        .unwrap();
+    let _states = p
+        .subscribe::<JointState>("joint_states", topics::sensor())
+        .unwrap();
+    robot
+        .wait_for_controller(Duration::from_secs(20), &AtomicBool::new(false))
+        .unwrap();
+    sim.drive_over(Box::new(robot));
+    // half real time: the windows below leave a tenth of a simulated second (0.2 s) for a
+    // command to cross loopback (about a millisecond)
+    sim.pace(Some(0.5));
+    let qdot = vec![0.1, -0.05, 0.02, 0.0, 0.03, -0.01, 0.04];
+    // FRD on the bus: the simulator's FLU reference flips y and z
+    let frd = [0.05, 0.02, -0.01, 0.0, 0.01, 0.03];
+    let twist = |frame: &str| TwistStamped {
+        header: tpik_ros2::msg::Header {
+            stamp: Default::default(),
+            frame_id: frame.into(),
+        },
+        twist: tpik_ros2::msg::geometry_msgs::Twist::from_array(frd),
+    };
+    let done = AtomicBool::new(false);
+    let run = std::thread::scope(|s| {
+        let runner = s.spawn(|| {
+            let r = sim.run(None, &mut |_| {});
+            done.store(true, std::sync::atomic::Ordering::Relaxed);
+            r.map_err(|(e, _)| e.to_string())
+        });
+        let mut now = 0.0;
+        let mut errors = 0;
+        let mut sent_bad = false;
+        let start = Instant::now();
+        while !done.load(std::sync::atomic::Ordering::Relaxed) {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "the run never ended"
+            );
+            drain(&clock, &mut errors, |m: Clock| now = m.clock.seconds());
+            // good commands to 0.6 s, one malformed at 0.6 s, good ones to 1.0 s, then none
+            if now < 0.6 || (now > 0.8 && now < 1.0) {
+                joints
+                    .publish(Float64MultiArray {
+                        data: qdot.clone(),
+                        ..Default::default()
+                    })
+                    .unwrap();
+                vehicle.publish(twist("vehicle")).unwrap();
+            } else if now >= 0.6 && !sent_bad {
+                joints
+                    .publish(Float64MultiArray {
+                        data: vec![0.1; 3],
+                        ..Default::default()
+                    })
+                    .unwrap();
+                sent_bad = true;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        runner.join().unwrap().unwrap()
+    });
+    let get = |c: &std::sync::atomic::AtomicU64| c.load(std::sync::atomic::Ordering::Relaxed);
+    assert_eq!(get(&counts.refused), 1, "{counts:?}");
+    assert_eq!(get(&counts.timeouts), 1, "{counts:?}");
+    assert!(
+        get(&counts.joint_commands) > 50 && get(&counts.vehicle_commands) > 50,
+        "{counts:?}"
+    );
+    let flu = [frd[0], -frd[1], -frd[2], frd[3], -frd[4], -frd[5]];
+    let at = |a: f64, b: f64| run.samples.iter().filter(move |s| s.time > a && s.time < b);
+    // tracked: the command as sent, the twist in FLU
+    assert!(
+        at(0.2, 0.55).all(|s| s.qdot_reference == qdot),
+        "not tracked"
+    );
+    assert!(at(0.2, 0.55).all(|s| s.vehicle_reference.as_slice() == flu));
+    // the malformed one zeroed both until the next good one
+    assert!(
+        at(0.6, 0.85).any(|s| s.qdot_reference.iter().all(|v| *v == 0.0)
+            && s.vehicle_reference.iter().all(|v| *v == 0.0))
+    );
+    assert!(at(0.85, 1.0).any(|s| s.qdot_reference == qdot));
+    // silence for more than the timeout: zero, from 1.5 s at the latest
+    assert!(
+        at(1.6, 2.5).all(|s| s.qdot_reference.iter().all(|v| *v == 0.0)
+            && s.vehicle_reference.iter().all(|v| *v == 0.0))
+    );
+    assert!(
+        at(1.0, 1.45).any(|s| s.qdot_reference == qdot),
+        "zeroed before its timeout"
+    );
 }
