@@ -160,7 +160,8 @@ impl<T: Serialize> Serialize for Shared<T> {
     }
 }
 
-/// A participant and its node, its spinner on a thread of its own.
+/// A participant and its node, its spinner on a thread of its own (which ends when the node
+/// is dropped: the node holds the sender of the spinner's stop channel).
 pub struct Participant {
     /// The node (create topics, publishers, subscriptions on it).
     pub node: Node,
@@ -230,21 +231,19 @@ impl Participant {
     }
 }
 
-impl Drop for Participant {
-    fn drop(&mut self) {
-        self.node.stop_spinner();
-    }
-}
-
 /// The DDS domain: `flag` if given, else ROS_DOMAIN_ID as ROS reads it (ros2-client does
 /// not), else 0.
 pub fn domain_id(flag: Option<u16>) -> Result<u16, String> {
+    domain_from(flag, std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+}
+
+/// [`domain_id`] given the variable's value.
+fn domain_from(flag: Option<u16>, variable: Option<&str>) -> Result<u16, String> {
     if let Some(d) = flag {
         return Ok(d);
     }
-    match std::env::var("ROS_DOMAIN_ID") {
-        Ok(v) if !v.trim().is_empty() => v
-            .trim()
+    match variable.map(str::trim) {
+        Some(v) if !v.is_empty() => v
             .parse::<u16>()
             .ok()
             .filter(|d| *d <= 232)
@@ -505,6 +504,20 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::resolve;
+
+    #[test]
+    fn the_domain_is_the_flags_else_ros_domain_ids_else_0() {
+        use super::domain_from;
+        assert_eq!(domain_from(Some(7), Some("9")), Ok(7));
+        assert_eq!(domain_from(None, Some(" 9 ")), Ok(9));
+        assert_eq!(domain_from(None, Some("232")), Ok(232));
+        assert_eq!(domain_from(None, Some("")), Ok(0));
+        assert_eq!(domain_from(None, None), Ok(0));
+        for bad in ["233", "-1", "x"] {
+            let e = domain_from(None, Some(bad)).unwrap_err();
+            assert!(e.contains(&format!("ROS_DOMAIN_ID=\"{bad}\"")), "{e}");
+        }
+    }
 
     #[test]
     fn names_resolve_as_rcl_resolves_them() {

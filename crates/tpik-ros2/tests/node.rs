@@ -437,6 +437,7 @@ fn a_message_that_does_not_decode_is_counted_and_changes_nothing() {
         },
     )
     .unwrap();
-    assert!(summary.decode_errors >= 1, "{summary:?}");
+    // five sent best effort: some, and no more than five, reach the node
+    assert!((1..=5).contains(&summary.decode_errors), "{summary:?}");
     assert_eq!(summary.inputs[0].received, 1);
 }
