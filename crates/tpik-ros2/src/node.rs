@@ -425,7 +425,10 @@ pub fn run(
         if stop.load(Ordering::Relaxed) || config.duration.is_some_and(|d| now - start >= d) {
             break;
         }
-        let wait = next_tick.saturating_duration_since(now);
+        // a slow rate still sees the stop flag within a tenth of a second
+        let wait = next_tick
+            .saturating_duration_since(now)
+            .min(Duration::from_millis(100));
         if !wait.is_zero() {
             let _ = poll.poll(&mut events, Some(wait));
         }

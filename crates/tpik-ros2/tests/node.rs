@@ -441,3 +441,23 @@ fn a_message_that_does_not_decode_is_counted_and_changes_nothing() {
     assert!((1..=5).contains(&summary.decode_errors), "{summary:?}");
     assert_eq!(summary.inputs[0].received, 1);
 }
+
+#[test]
+fn a_slow_node_stops_when_told() {
+    let d = domain(6);
+    let stop = AtomicBool::new(false);
+    let cfg = NodeConfig {
+        rate: 0.01,
+        ..config(d)
+    };
+    std::thread::scope(|s| {
+        let node = s.spawn(|| node::run(&cfg, &stop, &mut |_| {}));
+        std::thread::sleep(Duration::from_millis(200));
+        stop.store(true, Ordering::Relaxed);
+        // a tick every 100 s: stopping must not wait for the next one
+        let start = Instant::now();
+        let summary = node.join().unwrap().unwrap();
+        assert!(start.elapsed() < HANG, "the node did not stop");
+        assert!(summary.counters.cycles <= 1);
+    });
+}
