@@ -510,7 +510,8 @@ mod tests {
 
     #[test]
     fn the_domain_is_the_flags_else_ros_domain_ids_else_0() {
-        use super::domain_from;
+        use super::{domain_from, domain_id};
+        assert_eq!(domain_id(Some(17)), Ok(17));
         assert_eq!(domain_from(Some(7), Some("9")), Ok(7));
         assert_eq!(domain_from(None, Some(" 9 ")), Ok(9));
         assert_eq!(domain_from(None, Some("232")), Ok(232));

@@ -240,10 +240,16 @@ fn at_each_joint_state_a_step_and_its_three_messages() {
             let last = seen.last().unwrap();
             assert_eq!(value(last, "action"), "grasp");
             assert_eq!(value(last, "steps"), "11");
+            // joint states stop: the tick, the watchdog, commands zero
+            c.until(&mut seen, |s| {
+                s.last()
+                    .is_some_and(|d| value(d, "reason") == "stale_joint_states")
+            });
         },
     )
     .unwrap();
     assert_eq!(summary.counters.steps, 11);
+    assert!(summary.counters.zero_stale > 0);
     assert_eq!(summary.action_requests, 2);
     assert_eq!(summary.inputs[0].accepted, 11);
     assert_eq!(summary.decode_errors, 0);
@@ -251,10 +257,10 @@ fn at_each_joint_state_a_step_and_its_three_messages() {
     assert_eq!(summary.step.count, 11);
     let a = summary.allocations.unwrap();
     assert_eq!(a[1], 0.0, "the step allocated: {a:?}");
-    assert!(
-        a[0] > 0.0 && a[2] > 0.0,
-        "rustdds allocates in take and publish: {a:?}"
-    );
+    // rustdds allocates in take (even with nothing to take) and in publish, a few to a few
+    // tens of times a cycle
+    assert!((1.0..1000.0).contains(&a[0]), "{a:?}");
+    assert!((1.0..1000.0).contains(&a[2]), "{a:?}");
 }
 
 #[test]
@@ -440,6 +446,19 @@ fn a_message_that_does_not_decode_is_counted_and_changes_nothing() {
     // five sent best effort: some, and no more than five, reach the node
     assert!((1..=5).contains(&summary.decode_errors), "{summary:?}");
     assert_eq!(summary.inputs[0].received, 1);
+}
+
+#[test]
+fn it_runs_for_its_duration() {
+    let stop = AtomicBool::new(false);
+    let cfg = NodeConfig {
+        duration: Some(Duration::from_millis(300)),
+        ..config(domain(7))
+    };
+    // the first tick is at the start: at least that cycle, whatever the machine
+    let summary = node::run(&cfg, &stop, &mut |_| {}).unwrap();
+    assert!(summary.counters.cycles >= 1, "{summary:?}");
+    assert_eq!(summary.counters.zero_waiting, summary.counters.cycles);
 }
 
 #[test]
