@@ -109,7 +109,40 @@ pub fn latched() -> QosProfile {
 
 #[cfg(test)]
 mod tests {
-    use super::Topics;
+    use super::*;
+
+    #[test]
+    fn profiles_as_the_book_lists_them() {
+        let s = sensor();
+        assert_eq!(
+            (s.reliability, s.history, s.durability),
+            (
+                Reliability::BestEffort,
+                History::KeepLast { depth: 10 },
+                Durability::Volatile
+            )
+        );
+        let c = command();
+        assert_eq!(
+            (c.reliability, c.history, c.durability),
+            (
+                Reliability::Reliable {
+                    when_full: WhenFull::Fail
+                },
+                History::KeepLast { depth: 10 },
+                Durability::Volatile
+            )
+        );
+        let l = latched();
+        assert_eq!(
+            (l.reliability, l.history, l.durability),
+            (
+                c.reliability,
+                History::KeepLast { depth: 1 },
+                Durability::TransientLocal
+            )
+        );
+    }
 
     #[test]
     fn remaps_by_default_name() {

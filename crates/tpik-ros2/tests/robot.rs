@@ -27,8 +27,9 @@ fn isometry(p: &Pose) -> Isometry3<f64> {
     )
 }
 
+/// Domains 200-229 (a domain's ports stay below 65 536 up to 232): three per process.
 fn domain(offset: u16) -> u16 {
-    200 + (std::process::id() as u16 % 16) * 2 + offset
+    200 + (std::process::id() as u16 % 10) * 3 + offset
 }
 
 #[test]
@@ -135,6 +136,10 @@ fn clock_joint_states_odometry_and_tf_as_a_robot_publishes_them() {
         let Some(js) = states.iter().rev().find(|s| s.header.stamp <= stamp) else {
             continue;
         };
+        assert_eq!(
+            (o.header.frame_id.as_str(), o.child_frame_id.as_str()),
+            ("world", "vehicle")
+        );
         let world_vehicle = &m.transforms[0];
         assert_eq!(
             (
@@ -180,7 +185,7 @@ fn clock_joint_states_odometry_and_tf_as_a_robot_publishes_them() {
 #[test]
 fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
     use tpik_ros2::msg::geometry_msgs::TwistStamped;
-    use tpik_ros2::msg::std_msgs::Float64MultiArray;
+    use tpik_ros2::msg::std_msgs::{Float64MultiArray, Text};
     let overrides = [("duration".to_string(), toml::Value::Float(2.5))];
     let mut sim = Simulation::new(Scenario::load("trident", &overrides).unwrap()).unwrap();
     let config = RobotConfig {
@@ -201,6 +206,9 @@ fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
         .unwrap();
     let vehicle = p
         .publisher::<TwistStamped, TwistStamped>("vehicle_velocity_command", topics::command())
+        .unwrap();
+    let garbage = p
+        .publisher::<Float64MultiArray, Text>("joint_velocity_commands", topics::command())
         .unwrap();
     let _states = p
         .subscribe::<JointState>("joint_states", topics::sensor())
@@ -232,6 +240,8 @@ fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
         let mut now = 0.0;
         let mut errors = 0;
         let mut sent_bad = false;
+        let mut sent_garbage = false;
+        let mut sent_wrong_frame = false;
         let start = Instant::now();
         while !done.load(std::sync::atomic::Ordering::Relaxed) {
             assert!(
@@ -256,13 +266,26 @@ fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
                     })
                     .unwrap();
                 sent_bad = true;
+            } else if now >= 1.8 && !sent_garbage {
+                // bytes that do not decode as a Float64MultiArray
+                garbage
+                    .publish(Text {
+                        data: "\u{1}".into(),
+                    })
+                    .unwrap();
+                sent_garbage = true;
+            } else if now >= 2.1 && !sent_wrong_frame {
+                // a finite twist in another frame
+                vehicle.publish(twist("world_ned")).unwrap();
+                sent_wrong_frame = true;
             }
             std::thread::sleep(Duration::from_millis(5));
         }
         runner.join().unwrap().unwrap()
     });
     let get = |c: &std::sync::atomic::AtomicU64| c.load(std::sync::atomic::Ordering::Relaxed);
-    assert_eq!(get(&counts.refused), 1, "{counts:?}");
+    // the malformed command, the one that does not decode, the twist in another frame
+    assert_eq!(get(&counts.refused), 3, "{counts:?}");
     assert_eq!(get(&counts.timeouts), 1, "{counts:?}");
     assert!(
         get(&counts.joint_commands) > 50 && get(&counts.vehicle_commands) > 50,
@@ -291,4 +314,38 @@ fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
         at(1.0, 1.45).any(|s| s.qdot_reference == qdot),
         "zeroed before its timeout"
     );
+}
+
+#[test]
+fn waiting_for_a_controller_names_the_topics_nobody_is_on() {
+    let sim = Simulation::new(Scenario::load("trident", &[]).unwrap()).unwrap();
+    let config = RobotConfig {
+        domain_id: domain(2),
+        ..RobotConfig::default()
+    };
+    let robot = RosRobot::new(&sim, config).unwrap();
+    let e = robot
+        .wait_for_controller(Duration::from_millis(200), &AtomicBool::new(false))
+        .unwrap_err()
+        .to_string();
+    for topic in [
+        "joint_velocity_commands",
+        "vehicle_velocity_command",
+        "joint_states",
+    ] {
+        assert!(e.contains(topic), "{e}");
+    }
+    assert!(e.contains("within 0.2 s"), "{e}");
+    // told to stop: it returns without waiting out its timeout
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let r = robot.wait_for_controller(Duration::from_secs(3600), &AtomicBool::new(true));
+            tx.send(r.is_err()).unwrap();
+        });
+        assert!(
+            rx.recv_timeout(Duration::from_secs(20))
+                .expect("it waited although told to stop"),
+        );
+    });
 }
