@@ -305,7 +305,7 @@ fn a_bad_campaign_spec_exits_2_naming_it() {
 #[test]
 fn ctrl_c_stops_a_campaign_and_writes_the_runs_it_has() {
     let out = fresh_dir("campaign_stopped");
-    let child = Command::new(env!("CARGO_BIN_EXE_tpik"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tpik"))
         .args([
             "campaign",
             "--scenario",
@@ -322,25 +322,34 @@ fn ctrl_c_stops_a_campaign_and_writes_the_runs_it_has() {
         .stdout(std::process::Stdio::piped())
         .spawn()
         .expect("the tpik binary runs");
-    // each 630 s station-keeping run takes seconds of wall time: stop while two are under way
-    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // each 630 s station-keeping run takes seconds of wall time: Ctrl-C once the first line
+    // says the runs are starting (the handler is in place before it)
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut first = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
+    assert!(first.starts_with("tpik campaign: scenario"), "{first}");
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
         .expect("kill runs");
     assert!(kill.success());
-    let o = child.wait_with_output().unwrap();
-    let stdout = text(&o.stdout);
-    assert_eq!(o.status.code(), Some(130), "{stdout}");
-    assert!(stdout.contains("stopped by Ctrl-C"), "{stdout}");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{rest}");
+    assert!(rest.contains("stopped by Ctrl-C"), "{rest}");
+    // fewer rows than runs: those that finished, and those stopped under way (how many of
+    // each depends on when the signal came; that each is one or the other does not)
     let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
-    assert!(!rows.is_empty() && rows.len() < 8, "{csv}");
-    assert!(
-        rows.iter()
-            .any(|r| r.contains("the run was stopped at t =")),
-        "{csv}"
-    );
+    assert!(rows.len() < 8, "{csv}");
+    assert!(csv.lines().next().unwrap().ends_with(",error"), "{csv}");
+    for r in &rows {
+        assert!(
+            r.ends_with(',') || r.contains("the run was stopped at t ="),
+            "{r}"
+        );
+    }
 }
 
 #[test]

@@ -65,6 +65,13 @@ pub fn main(args: &CampaignArgs) -> ExitCode {
         return error(&format!("{}: {e}", args.out.display()));
     }
     let workers = campaign::workers(args.jobs);
+    // Ctrl-C: the runs under way stop at their next step, and what finished is written (the
+    // handler is in place before the first line: from then on Ctrl-C keeps the table)
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    let handler = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
+    if let Err(e) = handler {
+        eprintln!("tpik campaign: no Ctrl-C handler ({e}); Ctrl-C will lose the table");
+    }
     println!(
         "tpik campaign: scenario {}, {} runs on {} worker{}",
         args.scenario,
@@ -80,12 +87,6 @@ pub fn main(args: &CampaignArgs) -> ExitCode {
     .unwrap_or_else(|_| ProgressStyle::default_bar());
     bar.set_style(style);
     let ok = std::sync::atomic::AtomicUsize::new(0);
-    // Ctrl-C: the runs under way stop at their next step, and what finished is written
-    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-    let handler = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
-    if let Err(e) = handler {
-        eprintln!("tpik campaign: no Ctrl-C handler ({e}); Ctrl-C will lose the table");
-    }
     let started = Instant::now();
     let rows = campaign::run(
         &jobs,

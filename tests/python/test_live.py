@@ -88,17 +88,18 @@ def test_a_client_watches_the_mission_while_it_runs(tmp_path):
     port = free_port()
     process = subprocess.Popen(
         binary("tpik")
-        + ["--live", f"127.0.0.1:{port}", "--speed", "2", "--duration", "6", "--no-log"]
+        + ["--live", f"127.0.0.1:{port}", "--speed", "1", "--duration", "120", "--no-log"]
         + ["--no-plots", "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
         text=True,
     )
+    # a run far longer than the client needs, stopped once the client has what it waited for
     try:
         channels, got = asyncio.run(watch(port, process, wanted=2))
     finally:
+        process.terminate()
         stdout, _ = process.communicate(timeout=60)
     assert f"live at ws://127.0.0.1:{port}" in stdout
-    assert process.returncode in (0, 1), stdout  # 6 s cannot grasp: 1, "result: FAILED"
     assert {"/tf", "/scene", "/tpik/activations", "/tpik/q", "/tpik/thrusts"} <= set(channels)
     assert all(running for *_, running in got), "messages arrived after the run ended"
     tf = [m for t, _, m, _ in got if t == "/tf"]
@@ -118,7 +119,7 @@ def test_a_client_watches_two_agents_carry_the_pipe(tmp_path):
     process = subprocess.Popen(
         binary("tpik")
         + ["--scenario", "cooperative_transport", "--live", f"127.0.0.1:{port}"]
-        + ["--speed", "4", "--duration", "4", "--no-log", "--out", str(tmp_path)],
+        + ["--speed", "1", "--duration", "120", "--no-log", "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
         text=True,
     )
@@ -126,9 +127,9 @@ def test_a_client_watches_two_agents_carry_the_pipe(tmp_path):
     try:
         channels, got = asyncio.run(watch(port, process, wanted=2, subscribe=watched))
     finally:
+        process.terminate()
         stdout, _ = process.communicate(timeout=60)
     assert f"live at ws://127.0.0.1:{port}" in stdout
-    assert process.returncode == 1, stdout  # 4 s cannot carry the pipe 3 m: "not arrived"
     assert {"/tpik/b/cooperation", "/tpik/object", "/tpik/link"} <= set(channels)
     assert all(running for *_, running in got), "messages arrived after the run ended"
     tf = [m for t, _, m, _ in got if t == "/tf"]

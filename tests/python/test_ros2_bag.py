@@ -32,11 +32,14 @@ FIELDS = {
     "/tpik/activations": ["joint_limits", "manipulability"],
     "/tpik/manipulability": ["mu"],
 }
-# (frame, marker type, scale, rgba) of write_log's visuals: a box, a cylinder, a sphere
+# (frame, id, marker type, scale, rgba, z) of write_log's visuals: a box, a cylinder and a
+# sphere 0.2 m up on one link (ids 0 and 1 of its namespace: RViz replaces a marker of the
+# same namespace and id), a sphere
 MARKERS = [
-    ("vehicle", 1, (1.5, 1.0, 0.6), (1.0, 0.8, 0.0, 1.0)),
-    ("link1", 3, (0.1, 0.1, 0.4), (0.5, 0.5, 0.5, 1.0)),
-    ("object", 2, (0.3, 0.3, 0.3), (0.0, 0.0, 1.0, 1.0)),
+    ("vehicle", 0, 1, (1.5, 1.0, 0.6), (1.0, 0.8, 0.0, 1.0), 0.0),
+    ("link1", 0, 3, (0.1, 0.1, 0.4), (0.5, 0.5, 0.5, 1.0), 0.0),
+    ("link1", 1, 2, (0.12, 0.12, 0.12), (0.5, 0.5, 0.5, 1.0), 0.2),
+    ("object", 0, 2, (0.3, 0.3, 0.3), (0.0, 0.0, 1.0, 1.0), 0.0),
 ]
 
 
@@ -156,13 +159,14 @@ def test_scene_markers(read):
     (scene,) = [msg for conn, _, _, msg in messages if conn.topic == "/scene"]
     marker = store.types["visualization_msgs/msg/Marker"]
     assert len(scene.markers) == len(MARKERS)
-    for m, (frame, kind, scale, rgba) in zip(scene.markers, MARKERS):
-        assert (m.header.frame_id, m.ns, m.id) == (frame, frame, 0)
+    assert len({(m.ns, m.id) for m in scene.markers}) == len(MARKERS), "a marker replaced"
+    for m, (frame, id, kind, scale, rgba, z) in zip(scene.markers, MARKERS):
+        assert (m.header.frame_id, m.ns, m.id) == (frame, frame, id)
         assert (m.type, m.action) == (kind, marker.ADD)
         assert xyz(m.scale) == pytest.approx(scale)
         assert (m.color.r, m.color.g, m.color.b, m.color.a) == pytest.approx(rgba)
         assert (m.lifetime.sec, m.lifetime.nanosec) == (0, 0) and m.frame_locked is True
-        assert xyz(m.pose.position) == (0.0, 0.0, 0.0) and xyzw(m.pose.orientation) == (0, 0, 0, 1)
+        assert xyz(m.pose.position) == (0.0, 0.0, z) and xyzw(m.pose.orientation) == (0, 0, 0, 1)
         assert len(m.points) == len(m.colors) == len(m.uv_coordinates) == 0
         assert m.texture_resource == m.text == m.mesh_resource == ""
 

@@ -112,14 +112,21 @@ def test_scene_entities_follow_their_frames(log):
     message, decoded = scene
     assert message.log_time == 0
     assert [e.frame_id for e in decoded.entities] == BODIES
-    shapes = [("cubes", (1.5, 1.0, 0.6)), ("cylinders", (0.1, 0.1, 0.4)), ("spheres", (0.3,) * 3)]
-    for e, (kind, size) in zip(decoded.entities, shapes):
+    # each body's visuals in its entity: the link's cylinder and its sphere 0.2 m up
+    shapes = [
+        {"cubes": [((1.5, 1.0, 0.6), 0.0)]},
+        {"cylinders": [((0.1, 0.1, 0.4), 0.0)], "spheres": [((0.12,) * 3, 0.2)]},
+        {"spheres": [((0.3,) * 3, 0.0)]},
+    ]
+    for e, kinds in zip(decoded.entities, shapes):
         assert e.id == e.frame_id and e.frame_locked
         assert (e.lifetime.seconds, e.lifetime.nanos) == (0, 0)
         for other in ("cubes", "cylinders", "spheres", "arrows", "lines", "triangles", "texts"):
-            assert len(getattr(e, other)) == (1 if other == kind else 0), (e.frame_id, other)
-        (shape,) = getattr(e, kind)
-        assert (shape.size.x, shape.size.y, shape.size.z) == pytest.approx(size)
+            got = getattr(e, other)
+            assert len(got) == len(kinds.get(other, [])), (e.frame_id, other)
+            for shape, (size, z) in zip(got, kinds.get(other, [])):
+                assert (shape.size.x, shape.size.y, shape.size.z) == pytest.approx(size)
+                assert shape.pose.position.z == pytest.approx(z)
     assert decoded.entities[0].cubes[0].color.g == pytest.approx(0.8)
 
 

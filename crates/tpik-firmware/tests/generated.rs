@@ -178,6 +178,14 @@ fn trident_f64_equals_the_loaders() {
 fn in_place_construction_is_the_same() {
     let model = trident::model::<f32>().unwrap();
     let mut slot = Box::new(core::mem::MaybeUninit::<trident::Stack<f32>>::uninit());
+    // not the zeroed memory of a fresh allocation or the firmware's .bss: a write the
+    // construction skipped leaves these bytes, which no field of `new` holds
+    // SAFETY: the slot is valid for writes of its size; nothing reads it before `new_in`
+    unsafe {
+        slot.as_mut_ptr()
+            .cast::<u8>()
+            .write_bytes(0xa5, size_of::<trident::Stack<f32>>());
+    }
     let a = trident::Stack::new_in(&mut slot, model.clone(), trident::params().unwrap()).unwrap();
     trident::configure(a, &model).unwrap();
     let mut by_value = trident::Stack::new(model.clone(), trident::params().unwrap()).unwrap();

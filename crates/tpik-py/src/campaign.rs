@@ -17,11 +17,13 @@ use crate::sim::{override_fields, scenario_name, toml_value};
 /// Runs `work` on a thread of its own while this one, the GIL released, waits for it and
 /// checks for signals every 50 ms: on Ctrl-C (or any signal handler raising) `stop` is set,
 /// the work is waited for (it stops at its next physics step) and the handler's exception
-/// (`KeyboardInterrupt`) raised.
+/// (`KeyboardInterrupt`) raised. An interrupt pending before the call, or arriving as the
+/// work finishes, is raised too: whenever it came during the call, the call raises it.
 pub(crate) fn interruptible<R: Send>(
     py: Python<'_>,
     work: impl FnOnce(&AtomicBool) -> R + Send,
 ) -> PyResult<R> {
+    py.check_signals()?;
     let stop = AtomicBool::new(false);
     std::thread::scope(|s| {
         let (tx, rx) = mpsc::channel();
@@ -35,7 +37,7 @@ pub(crate) fn interruptible<R: Send>(
             let (got, back) = py.detach(move || (rx.recv_timeout(Duration::from_millis(50)), rx));
             rx = back;
             match got {
-                Ok(r) => return Ok(r),
+                Ok(r) => return py.check_signals().map(|()| r),
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
                     return Err(PyRuntimeError::new_err("the simulation thread panicked"));
                 }
@@ -49,6 +51,59 @@ pub(crate) fn interruptible<R: Send>(
             }
         }
     })
+}
+
+/// For the tests of [`interruptible`]: simulates Ctrl-C (`PyErr_SetInterrupt`, what
+/// `_thread.interrupt_main` calls) at ``at`` = ``"before"`` the work starts, ``"during"`` it
+/// (from its thread, which then waits for its stop flag) or ``"after"`` it (from its thread,
+/// as it finishes). Returns ``(raised, started, saw_stop)``: the name of the exception the
+/// call raised (or ``None``), whether the work ran, whether it saw its stop flag. Work that
+/// waits for a stop that never comes gives up after 60 s (a hang, not a result).
+#[pyfunction]
+fn _interrupt_probe(py: Python<'_>, at: &str) -> PyResult<(Option<String>, bool, bool)> {
+    let interrupt = || unsafe { pyo3::ffi::PyErr_SetInterrupt() };
+    let started = AtomicBool::new(false);
+    let saw_stop = AtomicBool::new(false);
+    let wait_for_stop = |stop: &AtomicBool| {
+        started.store(true, Ordering::Relaxed);
+        let start = std::time::Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            if start.elapsed() > Duration::from_secs(60) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        saw_stop.store(true, Ordering::Relaxed);
+    };
+    let result = match at {
+        "before" => {
+            interrupt();
+            interruptible(py, wait_for_stop)
+        }
+        "during" => interruptible(py, |stop| {
+            interrupt();
+            wait_for_stop(stop)
+        }),
+        "after" => interruptible(py, |stop| {
+            started.store(true, Ordering::Relaxed);
+            interrupt();
+            saw_stop.store(stop.load(Ordering::Relaxed), Ordering::Relaxed);
+        }),
+        other => {
+            return Err(crate::errors::value(format!(
+                "`at` {other:?}: expected 'before', 'during' or 'after'"
+            )));
+        }
+    };
+    let raised = match result {
+        Ok(()) => None,
+        Err(e) => Some(e.get_type(py).name()?.to_string()),
+    };
+    Ok((
+        raised,
+        started.load(Ordering::Relaxed),
+        saw_stop.load(Ordering::Relaxed),
+    ))
 }
 
 /// A job as Python holds it: its seed and its overrides.
@@ -183,5 +238,6 @@ fn campaign_run<'py>(
 pub(crate) fn add(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(campaign_plan, m)?)?;
     m.add_function(wrap_pyfunction!(campaign_run, m)?)?;
+    m.add_function(wrap_pyfunction!(_interrupt_probe, m)?)?;
     Ok(())
 }

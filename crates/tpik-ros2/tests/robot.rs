@@ -192,6 +192,9 @@ fn commands_are_tracked_malformed_ones_and_silence_zero_both() {
         domain_id: domain(1),
         frames: Frames::Ned,
         world_frame: "world_ned".into(),
+        // between two physics steps' ages (multiples of 2 ms): a command's age never equals
+        // it, so a timeout that fired at equality only would never fire
+        command_timeout: 0.5001,
         ..RobotConfig::default()
     };
     let robot = RosRobot::new(&sim, config).unwrap();

@@ -312,3 +312,32 @@ fn publish(channels: &[(Arc<RawChannel>, Vec<String>)], t: &Telemetry, dropped: 
         );
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_ring_drops_and_counts_what_does_not_fit_and_keeps_what_does() {
+        let (ring, mut consumer) = rtrb::RingBuffer::new(4);
+        let mut feed = Feed {
+            ring,
+            dropped: Arc::new(AtomicU64::new(0)),
+        };
+        for k in 0..10 {
+            feed.offer(&Telemetry {
+                time: f64::from(k),
+                ..Default::default()
+            });
+        }
+        assert_eq!(feed.dropped.load(Ordering::Relaxed), 6);
+        let kept: Vec<f64> = std::iter::from_fn(|| consumer.pop().ok())
+            .map(|t| t.time)
+            .collect();
+        assert_eq!(kept, [0.0, 1.0, 2.0, 3.0]);
+        // room again: taken, nothing more dropped
+        feed.offer(&Telemetry::default());
+        assert_eq!(feed.dropped.load(Ordering::Relaxed), 6);
+        assert!(consumer.pop().is_ok());
+    }
+}

@@ -1245,8 +1245,15 @@ mod tests {
         );
         assert_eq!(edit(24, &8u16.to_le_bytes()).reason(), Reason::Truncated);
         assert_eq!(edit(24, &6u16.to_le_bytes()).reason(), Reason::Malformed);
-        assert_eq!(edit(26, &[1]).kind, DecodeErrorKind::Reserved);
-        assert_eq!(edit(27, &[1]).kind, DecodeErrorKind::Reserved);
+        for off in 26..28 {
+            for bit in 0..8 {
+                assert_eq!(
+                    edit(off, &[1 << bit]).kind,
+                    DecodeErrorKind::Reserved,
+                    "byte {off}"
+                );
+            }
+        }
         // the session: any but 0
         let e = edit(28, &0u32.to_le_bytes());
         assert_eq!(
@@ -1307,8 +1314,15 @@ mod tests {
         assert_eq!(edit(6, &1u16.to_le_bytes()), DecodeErrorKind::Inconsistent);
         assert_eq!(edit(48, &2u16.to_le_bytes()), DecodeErrorKind::Inconsistent);
         assert_eq!(edit(50, &21u16.to_le_bytes()), DecodeErrorKind::Count(21));
-        assert_eq!(edit(108, &[1]), DecodeErrorKind::Reserved);
-        assert_eq!(edit(111, &[1]), DecodeErrorKind::Reserved);
+        for off in 108..112 {
+            for bit in 0..8 {
+                assert_eq!(
+                    edit(off, &[1 << bit]),
+                    DecodeErrorKind::Reserved,
+                    "byte {off}"
+                );
+            }
+        }
         assert!(matches!(
             edit(112, &f64::NAN.to_le_bytes()),
             DecodeErrorKind::NonFinite {
@@ -1420,7 +1434,16 @@ mod tests {
         assert_eq!(kind(&edit(0, b"TPKS")), DecodeErrorKind::Magic(*b"TPKS"));
         assert_eq!(kind(&edit(4, &[1, 0])), DecodeErrorKind::Version(1));
         assert_eq!(kind(&edit(6, &[2, 0])), DecodeErrorKind::Flags(2));
-        assert_eq!(kind(&edit(10, &[1])), DecodeErrorKind::Reserved);
+        // every bit of every reserved byte (9, 10, 11), and only those
+        for off in 9..12 {
+            for bit in 0..8 {
+                assert_eq!(
+                    kind(&edit(off, &[1 << bit])),
+                    DecodeErrorKind::Reserved,
+                    "byte {off} bit {bit}"
+                );
+            }
+        }
         let mut long = good.clone();
         long.push(0);
         assert_eq!(

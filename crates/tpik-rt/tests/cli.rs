@@ -197,18 +197,22 @@ fn rest(mut out: BufReader<std::process::ChildStdout>) -> Vec<serde_json::Value>
 #[test]
 fn a_run_reports_json_and_stops_at_its_duration() {
     let (mut client, mut child, out) = serve(&["--duration", "1.5", "--report", "0.4"]);
+    // states until the loop ends its run on its own (a bound that only catches a hang)
     let t0 = Instant::now();
     let mut ok = 0;
     let mut seq = 0;
-    while t0.elapsed() < Duration::from_millis(1000) {
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "it never stopped");
         seq += 1;
         if let Ok(c) = client.exchange(&state(seq), Duration::from_millis(200))
             && c.reason == Reason::Ok
         {
             ok += 1;
         }
-    }
-    let status = child.wait().unwrap();
+    };
     assert_eq!(status.code(), Some(0));
     // how many depends on the machine's load; that they were answered does not
     assert!(ok > 0, "{ok} commands ok");

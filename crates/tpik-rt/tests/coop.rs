@@ -136,3 +136,80 @@ fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
     assert_eq!((c.controller_errors, c.accepted), (0, 80));
     assert_eq!(f.thread_allocations, 0);
 }
+
+#[test]
+fn a_restarted_robot_s_agent_forgets_its_peer_and_restarts_the_link_s_clock() {
+    let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
+    peer.set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let mut c = config(200.0);
+    c.stack = workspace().join("config/trident_coop.toml");
+    c.cooperation = Some(
+        CoopConfig::new(
+            0,
+            "127.0.0.1:0".parse().unwrap(),
+            peer.local_addr().unwrap(),
+        )
+        .unwrap(),
+    );
+    let mut h = Harness::start(c);
+    let coop = h.coop.expect("a coordination socket");
+
+    // the first session: the peer speaking every 0.1 s for 3 s, the hold at full strength
+    let mut seq = 0;
+    let mut t = 0.0;
+    for k in 0..60 {
+        seq += 1;
+        if k % 2 == 0 {
+            peer.send_to(&peer_message(1, 1 + k, t), coop).unwrap();
+        }
+        let c = h.client.exchange(&at(seq, t), WAIT).unwrap();
+        assert_eq!(c.reason, Reason::Ok, "{c:?}");
+        t += 0.05;
+    }
+    let sent = drain(&peer);
+    assert_eq!(sent.last().map(|m| (m.hold, m.hearing)), Some((1.0, true)));
+
+    // the robot restarts: a new session on another clock (its times off the old clock's
+    // 0.1 s grid), taken once the old one is stale; the peer silent
+    h.restart_client();
+    let t0 = 50.07;
+    let mut k = 0;
+    let mut seq = 0;
+    let first = loop {
+        seq += 1;
+        let s = at(seq, t0 + 0.05 * f64::from(k));
+        k += 1;
+        if let Ok(c) = h.client.exchange(&s, Duration::from_millis(10))
+            && c.reason == Reason::Ok
+            && c.answers == seq
+        {
+            break s.timestamp;
+        }
+        assert!(k < 10_000, "the restarted robot is never answered");
+    };
+    for _ in 0..20 {
+        seq += 1;
+        let c = h
+            .client
+            .exchange(&at(seq, t0 + 0.05 * f64::from(k)), WAIT)
+            .unwrap();
+        assert_eq!(c.reason, Reason::Ok, "{c:?}");
+        k += 1;
+    }
+    let sent = drain(&peer);
+    let times: Vec<f64> = sent.iter().map(|m| m.time).collect();
+    // the peer forgotten: holding, deaf
+    assert!(sent.iter().all(|m| m.hold == 0.0 && !m.hearing), "{sent:?}");
+    // the link's clock from the new session's first state: one message per 0.1 s from it
+    assert_eq!(sent.len(), 11, "{times:?}");
+    for (n, time) in times.iter().enumerate() {
+        assert!(
+            (time - (first + 0.1 * n as f64)).abs() < 1e-9,
+            "message {n} at {time}, the session began at {first}: {times:?}"
+        );
+    }
+    let f = h.finish();
+    assert_eq!(f.summary.counters.controller_errors, 0);
+    assert_eq!(f.thread_allocations, 0);
+}

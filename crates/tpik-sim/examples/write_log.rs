@@ -1,4 +1,4 @@
-//! Writes a small log (three bodies, four series groups, 50 frames) to the path given, for
+//! Writes a small log (three bodies, the second with two visuals, four series groups, 50 frames) to the path given, for
 //! Foxglove (an MCAP file) or as a ROS 2 bag (a folder): `cargo run --release -p tpik-sim
 //! --example write_log -- out.mcap [foxglove|ros2]`. The Python tests decode every message with
 //! the schemas it carries and compare the values with the formulas below.
@@ -29,14 +29,25 @@ fn scene() -> Scene {
                 },
                 [1.0, 0.8, 0.0, 1.0],
             ),
-            body(
-                "link1",
-                Geometry::Cylinder {
-                    radius: 0.05,
-                    length: 0.4,
-                },
-                [0.5, 0.5, 0.5, 1.0],
-            ),
+            // two visuals on one link: their markers must not replace each other
+            Body {
+                frame: "link1".into(),
+                visuals: vec![
+                    Visual {
+                        geometry: Geometry::Cylinder {
+                            radius: 0.05,
+                            length: 0.4,
+                        },
+                        origin: Isometry3::identity(),
+                        color: [0.5, 0.5, 0.5, 1.0],
+                    },
+                    Visual {
+                        geometry: Geometry::Sphere { radius: 0.06 },
+                        origin: Isometry3::translation(0.0, 0.0, 0.2),
+                        color: [0.5, 0.5, 0.5, 1.0],
+                    },
+                ],
+            },
             body(
                 "object",
                 Geometry::Sphere { radius: 0.15 },

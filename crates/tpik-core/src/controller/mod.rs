@@ -63,6 +63,7 @@ struct LevelSpec {
 /// solved with a workspace for `S` active rows per level (`S ≥ N`; a level with more active
 /// rows than `S` is named in an error). The default 32 fits every stack the loaders build;
 /// a stack sized exactly (the firmware's) takes `max(N, R)`.
+#[derive(Debug)]
 pub struct Controller<
     T: Real,
     const N: usize,

@@ -122,6 +122,7 @@ pub(crate) struct Step<T> {
 }
 
 /// Scratch for the matrices of a level (all at most `N×N` in the coordinates of `Z`).
+#[derive(Debug)]
 pub(crate) struct Scratch<T, const N: usize> {
     /// iCAT's `M̃ = B̃ᵀB̃ + η KᵀK` and its factorization.
     pub(crate) mat: SMatrix<T, N, N>,
@@ -133,6 +134,7 @@ pub(crate) struct Scratch<T, const N: usize> {
 }
 
 /// A regularized pseudo-inverse of a level's rows, `Xᵀ f(XXᵀ)`.
+#[derive(Debug)]
 pub(crate) struct RowPinv<T, const N: usize> {
     gram: SMatrix<T, N, N>,
     pub(crate) factor: Factor<T, N>,
@@ -196,6 +198,7 @@ impl<T: Real, const N: usize> RowPinv<T, N> {
 /// The task-priority solver for `N` degrees of freedom, recording up to `L` level reports,
 /// with a workspace for levels of up to `R` active rows (`R >= N`; the least-priority level
 /// may have `N`).
+#[derive(Debug)]
 pub struct Solver<T: Real, const N: usize, const L: usize = 16, const R: usize = 32> {
     params: Params<T>,
     state: State<T, N>,

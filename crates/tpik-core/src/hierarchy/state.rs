@@ -33,6 +33,7 @@ pub(crate) fn noise<T: Real>(squared_norm: T) -> T {
 /// cover them) and their residuals `ẋ - Jρ`; `first` tells that no direction was constrained
 /// before the level (`Q = I`, so iCAT's `X#Q = X#I`); `identity` is `Some(c)` for the uniform
 /// least-priority level `J̃ = c·I_d`. `xt`, `bt`, `xi`, `c`: products of the level.
+#[derive(Debug)]
 pub(crate) struct Work<T, const N: usize, const R: usize> {
     pub(crate) jt: SMatrix<T, N, R>,
     pub(crate) a: [T; R],
@@ -186,6 +187,7 @@ impl<T: Real, const N: usize, const R: usize> Work<T, N, R> {
 ///
 /// `K` is zero outside its leading `d×d` block and coordinate vectors are zero beyond `d`, so
 /// every vector operation runs over the full, compile-time length `N`.
+#[derive(Debug)]
 pub(crate) struct State<T, const N: usize> {
     pub(crate) rho: SVector<T, N>,
     /// Orthonormal columns `0..d`.

@@ -310,6 +310,7 @@ fn norm2<T: Real>(a: T, b: T) -> T {
 
 /// The QL sweeps of [`function_times`] (at most `4K`, three times what the TRIDENT stack's
 /// decompositions take): its only memory of its own, the matrices being the caller's.
+#[derive(Debug)]
 pub(crate) struct Once<const K: usize> {
     /// Each sweep's first (highest) rotation index and its count.
     sweeps: [[(u8, u8); K]; 4],

@@ -135,6 +135,7 @@ pub(crate) enum Fail {
 }
 
 /// A factorization of a `k×k` PSD matrix (`k <= K`) that applies `f(S)` to vectors.
+#[derive(Debug)]
 pub(crate) struct Factor<T, const K: usize> {
     k: usize,
     r: usize,
