@@ -478,3 +478,43 @@ fn ros2_flags_out_of_range_or_out_of_place_exit_2() {
         assert!(stderr.contains(words), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn a_campaign_whose_runs_all_succeed_exits_0_and_says_so() {
+    let out = fresh_dir("campaign_succeeded");
+    let o = tpik(&[
+        "campaign",
+        "--scenario",
+        "trident",
+        "--seeds",
+        "0..2",
+        "--duration",
+        "30",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = text(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}{}", text(&o.stderr));
+    assert!(
+        stdout.contains("2 of 2 runs succeeded (100.0 %)"),
+        "{stdout}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap()).unwrap();
+    assert_eq!(summary["success_rate"].as_f64(), Some(1.0));
+    // 8 s, short of the grasp: runs that do not succeed make exit code 1
+    let o = tpik(&[
+        "campaign",
+        "--scenario",
+        "trident",
+        "--seeds",
+        "0..2",
+        "--duration",
+        "8",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+}

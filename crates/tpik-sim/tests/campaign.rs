@@ -233,3 +233,84 @@ fn a_stopped_campaign_returns_the_rows_it_finished_and_starts_no_more() {
     let e = row.error.unwrap_or_default();
     assert!(e.contains("stopped at t = 0.000 s"), "{e}");
 }
+
+#[test]
+fn successful_runs_are_counted_timed_and_summarized_as_defined() {
+    // 8 s cannot grasp (the grasp comes near 14 s); 30 s can, for every seed
+    let sweeps = [Sweep::parse("duration=8,30").unwrap()];
+    let jobs = campaign::plan("trident", &[0, 1, 2], &sweeps, &[]).unwrap();
+    let rows = campaign::run(
+        &jobs,
+        &Options {
+            workers: 2,
+            stop: None,
+        },
+        &|_, _, _| {},
+    );
+    assert_eq!(rows.len(), 6);
+    let tolerance = Scenario::load("trident", &[]).unwrap().goal.tolerance;
+    for r in &rows[..3] {
+        assert!(
+            !r.success && r.goal_time.is_none() && r.error.is_none(),
+            "{r:?}"
+        );
+        assert!(r.final_error > tolerance, "{r:?}");
+    }
+    let mut times = Vec::new();
+    for r in &rows[3..] {
+        assert!(r.success && r.error.is_none(), "{r:?}");
+        let t = r.goal_time.expect("a successful run's goal time");
+        assert!(t > 8.0 && t < 29.0, "{r:?}");
+        // success as the scenario defines it, read from the row's own figures: at the goal
+        // at the end, the joints inside their limits
+        assert!(
+            r.final_error < tolerance && r.min_joint_margin > 0.0,
+            "{r:?}"
+        );
+        times.push(t);
+    }
+    // the seeds give different runs
+    assert!(times[0] != times[1] || times[1] != times[2], "{times:?}");
+    let s = campaign::summary_json(&rows, &["duration".into()], 6.0);
+    assert_eq!(
+        (s["runs"].as_u64(), s["successes"].as_u64()),
+        (Some(6), Some(3))
+    );
+    assert_eq!(s["success_rate"].as_f64(), Some(0.5));
+    assert_eq!(s["failed_to_simulate"].as_array().map(Vec::len), Some(0));
+    let by = s["success_by"]["duration"].as_array().unwrap();
+    let by: Vec<(f64, u64, u64, f64)> = by
+        .iter()
+        .map(|b| {
+            (
+                b["value"].as_str().unwrap().parse().unwrap(),
+                b["runs"].as_u64().unwrap(),
+                b["successes"].as_u64().unwrap(),
+                b["success_rate"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(by, [(8.0, 3, 0, 0.0), (30.0, 3, 3, 1.0)]);
+    // the quantiles of three goal times: the smallest, the middle one, the nearest rank of
+    // 90 % (the third of three), the largest
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let g = &s["goal_time"];
+    assert_eq!(
+        ["min", "median", "p90", "max"].map(|q| g[q].as_f64()),
+        [sorted[0], sorted[1], sorted[2], sorted[2]].map(Some)
+    );
+    // the worst of every run, failed ones included
+    let worst = |f: fn(&campaign::Row) -> f64| rows.iter().map(f).fold(f64::INFINITY, f64::min);
+    assert_eq!(
+        s["min_joint_margin"].as_f64(),
+        Some(worst(|r| r.min_joint_margin))
+    );
+    assert_eq!(
+        s["min_manipulability"].as_f64(),
+        Some(worst(|r| r.min_manipulability))
+    );
+    let most = rows.iter().map(|r| r.max_qdot_step).fold(0.0, f64::max);
+    assert_eq!(s["max_qdot_step"].as_f64(), Some(most));
+    assert_eq!(s["runs_per_minute"].as_f64(), Some(60.0));
+}
