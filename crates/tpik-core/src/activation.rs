@@ -163,7 +163,8 @@ impl<T: Real> Inequality<T> {
         })
     }
 
-    /// The point σ° the reference drives σ to: the inner edge of the nearest band.
+    /// The point σ° the reference drives σ to: the inner edge of the nearest band (at the
+    /// exact middle of a `between` window, the upper band's).
     pub fn target(&self, sigma: T) -> Result<T> {
         let s = check_value(sigma)?;
         Ok(match self.kind {
@@ -235,6 +236,15 @@ pub fn equality_rate<T: Real>(sigma: T, target: T, gain: T) -> Result<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_between_window_s_target_at_its_exact_middle_is_the_upper_band_s_edge() {
+        // bands [0, 1] and [3, 4]: the middle 2 is 1 from both inner edges
+        let w = Inequality::between(0.0_f64, 4.0, 1.0).unwrap();
+        assert_eq!(w.target(2.0).unwrap(), 3.0);
+        assert_eq!(w.target(2.0 - 1e-12).unwrap(), 1.0);
+        assert_eq!(w.target(2.0 + 1e-12).unwrap(), 3.0);
+    }
 
     #[test]
     fn bell_endpoints_and_midpoint() {

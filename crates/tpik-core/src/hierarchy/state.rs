@@ -411,3 +411,43 @@ impl<T: Real, const N: usize> State<T, N> {
         dy
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Classical Gram-Schmidt against `Z`'s first column, `passes` times, written out: the
+    /// coefficient and the residual's norm `extend` must give, bit for bit.
+    fn by_hand(z: &[f64], v: &[f64; 4], passes: usize) -> (f64, f64, f64) {
+        let mut r = *v;
+        let mut c = 0.0;
+        let mut last = 0.0;
+        for _ in 0..passes {
+            last = dot(z, &r);
+            c += last;
+            axpy(&mut r, -last, z);
+        }
+        (c, dot(&r, &r).sqrt(), last)
+    }
+
+    #[test]
+    fn a_second_gram_schmidt_pass_runs_only_when_the_first_cancelled_much() {
+        for (v, passes) in [
+            // far from Z: the first pass keeps most of it (one pass)
+            ([0.3, -0.7, 1.1, 0.2], 1),
+            // almost along Z: the first pass cancels nearly all of it (two passes)
+            ([1.0 + 3e-4, 2.0 - 1e-4, 3.0, 4.0 + 2e-4], 2),
+        ] {
+            let mut s = State::<f64, 4>::new();
+            s.extend(&[1.0, 2.0, 3.0, 4.0]).unwrap();
+            let z: [f64; 4] = core::array::from_fn(|i| s.z[(i, 0)]);
+            let c = s.extend(&v).unwrap();
+            let (c0, nr, _) = by_hand(&z, &v, passes);
+            assert_eq!((c[0], c[1]), (c0, nr), "{v:?}");
+            // the other count of passes gives other bits: the case tells them apart
+            let (other, _, second) = by_hand(&z, &v, 3 - passes);
+            assert_ne!(other, c0, "{v:?}");
+            assert_ne!(second, 0.0, "{v:?}");
+        }
+    }
+}

@@ -55,3 +55,29 @@ impl Current {
         self.variation = self.variation * a + self.noise.vector3(s);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The process by its definition, written out here, on the same draws (a second
+    /// generator with the same seed): the mean plus the variation, the variation decaying
+    /// by `a` and driven by the new draw. Its law alone (tests/current.rs) cannot tell a
+    /// variation of the other sign, nor a draw subtracted, from the right one.
+    #[test]
+    fn the_current_is_its_mean_plus_a_gauss_markov_variation_on_its_draws() {
+        let (mean, sigma, tau, dt) = (Vector3::new(0.2, -0.1, 0.05), 0.03, 40.0, 0.01);
+        let mut current = Current::new(mean, sigma, tau, Noise::new(7, 3));
+        let mut draws = Noise::new(7, 3);
+        let mut v = draws.vector3(sigma);
+        let a = (-dt / tau).exp();
+        let s = sigma * (1.0 - a * a).sqrt();
+        for _ in 0..1000 {
+            assert_eq!(current.velocity(), mean + v);
+            current.step(dt);
+            v = a * v + draws.vector3(s);
+        }
+        // the variation is not negligible beside the mean (the check above sees its sign)
+        assert!(v.norm() > 1e-3, "{v}");
+    }
+}
