@@ -690,3 +690,59 @@ fn check_activations<T: Real, const M: usize>(level: usize, a: &SVector<T, M>) -
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix1x3, Matrix2x3, Vector1, Vector2};
+
+    /// Solves a level constraining z, then one of two rows `j` (iCAT's `M̃` is formed below
+    /// the first level only), and returns `y` and whether the second level's `M̃` was given
+    /// a Cholesky certificate.
+    fn solve(
+        s: &mut Solver<f64, 3, 4, 3>,
+        pass: Option<usize>,
+        j: &Matrix2x3<f64>,
+    ) -> ([f64; 3], bool) {
+        match pass {
+            Some(p) => s.reset_as(p),
+            None => s.reset(),
+        }
+        s.level(
+            &Matrix1x3::new(0.0, 0.0, 1.0),
+            &Vector1::new(1.0),
+            &Vector1::new(0.1),
+        )
+        .unwrap();
+        s.level(j, &Vector2::repeat(1.0), &Vector2::new(0.3, -0.2))
+            .unwrap();
+        ((*s.y()).into(), s.scratch.factor.info.certificate)
+    }
+
+    #[test]
+    fn a_level_that_needed_the_spectral_path_goes_there_at_once_next_time_per_pass() {
+        let mut s = Solver::<f64, 3, 4, 3>::new(Params::icat(1e-2, 1e-2, 1.0).unwrap());
+        // nearly parallel rows: M̃ has an eigenvalue in the bell, the certificate fails
+        let near = Matrix2x3::new(1.0, 0.0, 0.0, 1.0, 1e-4, 0.0);
+        // orthonormal rows: far from the bell, the certificate holds
+        let far = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let (y1, tried) = solve(&mut s, Some(0), &near);
+        assert!(tried, "the first time, the certificate is tried");
+        assert!(s.reports()[1].eigen_fallback);
+        let (y2, tried) = solve(&mut s, Some(0), &near);
+        assert!(!tried, "the second time, it is skipped");
+        assert_eq!(
+            y1, y2,
+            "the same level solved again gives the same y, to the bit"
+        );
+        // the other pass keeps its own memory: the far level tries (and passes) its
+        // certificate, and pass 0's memory of the near one survives it
+        for _ in 0..2 {
+            assert!(solve(&mut s, Some(1), &far).1);
+            assert!(!s.reports()[1].eigen_fallback);
+            assert!(!solve(&mut s, Some(0), &near).1);
+        }
+        // a plain reset is pass 0
+        assert!(!solve(&mut s, None, &near).1);
+    }
+}

@@ -88,6 +88,9 @@ pub struct FactorInfo<T> {
     pub max_penalty: T,
     /// Whether the eigen-decomposition fallback ran.
     pub eigen: bool,
+    /// Whether a Cholesky certificate was tried ([`Factor::compute_apply`] skips it for a
+    /// matrix its caller remembers on the spectral path).
+    pub certificate: bool,
 }
 
 impl<T: Real> FactorInfo<T> {
@@ -97,6 +100,7 @@ impl<T: Real> FactorInfo<T> {
             regularized: 0,
             max_penalty: T::zero(),
             eigen: false,
+            certificate: false,
         }
     }
 
@@ -107,6 +111,7 @@ impl<T: Real> FactorInfo<T> {
             self.max_penalty = other.max_penalty;
         }
         self.eigen |= other.eigen;
+        self.certificate |= other.certificate;
     }
 }
 
@@ -194,6 +199,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
             self.mode = Mode::Deferred;
         } else {
             self.factorize(m, k, f, floor, true)?;
+            self.info.certificate = true;
             if self.mode != Mode::Deferred {
                 return Ok(self.apply(v));
             }
