@@ -482,39 +482,28 @@ fn ros2_flags_out_of_range_or_out_of_place_exit_2() {
 #[test]
 fn a_campaign_whose_runs_all_succeed_exits_0_and_says_so() {
     let out = fresh_dir("campaign_succeeded");
-    let o = tpik(&[
-        "campaign",
-        "--scenario",
-        "trident",
-        "--seeds",
-        "0..2",
-        "--duration",
-        "30",
-        "--no-plots",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let out = out.to_str().unwrap();
+    let campaign = |duration: &str| {
+        let args = [
+            "campaign",
+            "--scenario",
+            "trident",
+            "--seeds",
+            "0..2",
+            "--duration",
+        ];
+        tpik(&[&args[..], &[duration, "--no-plots", "--out", out]].concat())
+    };
+    let o = campaign("30");
     let stdout = text(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "{stdout}{}", text(&o.stderr));
     assert!(
         stdout.contains("2 of 2 runs succeeded (100.0 %)"),
         "{stdout}"
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap()).unwrap();
+    let summary = std::fs::read_to_string(Path::new(out).join("campaign.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
     assert_eq!(summary["success_rate"].as_f64(), Some(1.0));
     // 8 s, short of the grasp: runs that do not succeed make exit code 1
-    let o = tpik(&[
-        "campaign",
-        "--scenario",
-        "trident",
-        "--seeds",
-        "0..2",
-        "--duration",
-        "8",
-        "--no-plots",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+    assert_eq!(campaign("8").status.code(), Some(1));
 }

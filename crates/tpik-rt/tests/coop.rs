@@ -56,8 +56,9 @@ fn drain(peer: &UdpSocket) -> Vec<Message<f64>> {
     out
 }
 
-#[test]
-fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
+/// The loop as agent 0 of `config/trident_coop.toml`, its peer the returned socket, and the
+/// address the agent's coordination messages come in on.
+fn agent() -> (UdpSocket, Harness, std::net::SocketAddr) {
     let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
     peer.set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
@@ -71,8 +72,14 @@ fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
         )
         .unwrap(),
     );
-    let mut h = Harness::start(c);
+    let h = Harness::start(c);
     let coop = h.coop.expect("a coordination socket");
+    (peer, h, coop)
+}
+
+#[test]
+fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
+    let (peer, mut h, coop) = agent();
 
     // 1 s of states every 0.05 s, the peer silent: one message per 0.1 s, holding, deaf
     let mut seq = 0;
@@ -139,21 +146,7 @@ fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
 
 #[test]
 fn a_restarted_robot_s_agent_forgets_its_peer_and_restarts_the_link_s_clock() {
-    let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
-    peer.set_read_timeout(Some(Duration::from_millis(200)))
-        .unwrap();
-    let mut c = config(200.0);
-    c.stack = workspace().join("config/trident_coop.toml");
-    c.cooperation = Some(
-        CoopConfig::new(
-            0,
-            "127.0.0.1:0".parse().unwrap(),
-            peer.local_addr().unwrap(),
-        )
-        .unwrap(),
-    );
-    let mut h = Harness::start(c);
-    let coop = h.coop.expect("a coordination socket");
+    let (peer, mut h, coop) = agent();
 
     // the first session: the peer speaking every 0.1 s for 3 s, the hold at full strength
     let mut seq = 0;
