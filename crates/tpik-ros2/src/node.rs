@@ -326,6 +326,14 @@ fn robot_description(
     }
 }
 
+/// The tick after the one due at `tick`, seen at `now` (`now >= tick`): a period on, or,
+/// when that is already past (late by more than a period), a period from now: the schedule
+/// restarts rather than catch up in a burst of cycles.
+fn following_tick(tick: Instant, now: Instant, period: Duration) -> Instant {
+    let next = tick + period;
+    if next < now { now + period } else { next }
+}
+
 /// Joins the bus, loads the robot and the stack, and runs until `stop` is set or the
 /// configured duration has passed; `ready` is told once the node's entities exist.
 pub fn run(
@@ -451,11 +459,7 @@ pub fn run(
         let a1 = alloc::thread();
         let ticked = now >= next_tick;
         if ticked {
-            next_tick += period;
-            if next_tick < now {
-                // late by more than a period: the schedule restarts from now
-                next_tick = now + period;
-            }
+            next_tick = following_tick(next_tick, now, period);
         }
         let run_cycle = match config.trigger {
             Trigger::Timer => ticked,
@@ -506,7 +510,8 @@ pub fn run(
 
 #[cfg(test)]
 mod tests {
-    use super::resolve;
+    use super::{following_tick, resolve};
+    use std::time::{Duration, Instant};
 
     #[test]
     fn the_domain_is_the_flags_else_ros_domain_ids_else_0() {
@@ -521,6 +526,18 @@ mod tests {
             let e = domain_from(None, Some(bad)).unwrap_err();
             assert!(e.contains(&format!("ROS_DOMAIN_ID=\"{bad}\"")), "{e}");
         }
+    }
+
+    #[test]
+    fn the_schedule_keeps_its_grid_and_restarts_from_now_when_late_by_more_than_a_period() {
+        let (t0, p) = (Instant::now(), Duration::from_millis(10));
+        let ms = Duration::from_millis;
+        // on time, a little late, exactly a period late: the next grid point
+        assert_eq!(following_tick(t0, t0, p), t0 + p);
+        assert_eq!(following_tick(t0, t0 + ms(4), p), t0 + p);
+        assert_eq!(following_tick(t0, t0 + p, p), t0 + p);
+        // later than that: a period from now, not the grid points already past
+        assert_eq!(following_tick(t0, t0 + ms(25), p), t0 + ms(35));
     }
 
     #[test]
