@@ -257,10 +257,11 @@ fn at_each_joint_state_a_step_and_its_three_messages() {
     assert_eq!(summary.step.count, 11);
     let a = summary.allocations.unwrap();
     assert_eq!(a[1], 0.0, "the step allocated: {a:?}");
-    // rustdds allocates in take (even with nothing to take) and in publish, a few to a few
-    // tens of times a cycle
-    assert!((1.0..1000.0).contains(&a[0]), "{a:?}");
-    assert!((1.0..1000.0).contains(&a[2]), "{a:?}");
+    // rustdds allocates in take (about 4 a pass, even with nothing to take; a cycle takes
+    // one pass or more) and in publish (a buffer per message at least, three messages a
+    // cycle), a few to a few tens of times a cycle (17.7 and 21.3 measured)
+    assert!((2.0..100.0).contains(&a[0]), "{a:?}");
+    assert!((3.0..100.0).contains(&a[2]), "{a:?}");
 }
 
 #[test]
