@@ -6,7 +6,7 @@
 
 mod common;
 
-use std::net::UdpSocket;
+use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
 use common::{Harness, config, state, workspace};
@@ -42,6 +42,28 @@ fn peer_message(agent: u8, seq: u32, time: f64) -> Vec<u8> {
     .to_vec()
 }
 
+/// 3 s of states every 0.05 s from `t` (the states' clock), each answered, the peer speaking
+/// before every other one (every 0.1 s), its messages numbered from `first`.
+fn speaking(
+    h: &mut Harness,
+    peer: &UdpSocket,
+    coop: SocketAddr,
+    seq: &mut u64,
+    t: f64,
+    first: u32,
+) {
+    let mut t = t;
+    for k in 0..60 {
+        *seq += 1;
+        if k % 2 == 0 {
+            peer.send_to(&peer_message(1, first + k, t), coop).unwrap();
+        }
+        let c = h.client.exchange(&at(*seq, t), WAIT).unwrap();
+        assert_eq!(c.reason, Reason::Ok, "{c:?}");
+        t += 0.05;
+    }
+}
+
 /// The agent's messages received so far.
 fn drain(peer: &UdpSocket) -> Vec<Message<f64>> {
     let mut out = Vec::new();
@@ -58,7 +80,7 @@ fn drain(peer: &UdpSocket) -> Vec<Message<f64>> {
 
 /// The loop as agent 0 of `config/trident_coop.toml`, its peer the returned socket, and the
 /// address the agent's coordination messages come in on.
-fn agent() -> (UdpSocket, Harness, std::net::SocketAddr) {
+fn agent() -> (UdpSocket, Harness, SocketAddr) {
     let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
     peer.set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
@@ -109,16 +131,7 @@ fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
     peer.send_to(&peer_message(1, 1, 0.95), coop).unwrap();
     peer.send_to(&peer_message(1, 0, 0.5), coop).unwrap();
     // the peer keeps speaking, every 0.1 s of the states' clock: the hold ramps up over 2 s
-    let mut t = 1.0;
-    for k in 0..60 {
-        seq += 1;
-        if k % 2 == 0 {
-            peer.send_to(&peer_message(1, 2 + k, t), coop).unwrap();
-        }
-        let c = h.client.exchange(&at(seq, t), WAIT).unwrap();
-        assert_eq!(c.reason, Reason::Ok, "{c:?}");
-        t += 0.05;
-    }
+    speaking(&mut h, &peer, coop, &mut seq, 1.0, 2);
     let sent = drain(&peer);
     assert_eq!(sent.len(), 30);
     // a message says what its sender knew at its previous step: heard from 1.05 s on
@@ -150,16 +163,7 @@ fn a_restarted_robot_s_agent_forgets_its_peer_and_restarts_the_link_s_clock() {
 
     // the first session: the peer speaking every 0.1 s for 3 s, the hold at full strength
     let mut seq = 0;
-    let mut t = 0.0;
-    for k in 0..60 {
-        seq += 1;
-        if k % 2 == 0 {
-            peer.send_to(&peer_message(1, 1 + k, t), coop).unwrap();
-        }
-        let c = h.client.exchange(&at(seq, t), WAIT).unwrap();
-        assert_eq!(c.reason, Reason::Ok, "{c:?}");
-        t += 0.05;
-    }
+    speaking(&mut h, &peer, coop, &mut seq, 0.0, 1);
     let sent = drain(&peer);
     assert_eq!(sent.last().map(|m| (m.hold, m.hearing)), Some((1.0, true)));
 
