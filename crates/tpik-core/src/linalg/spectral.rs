@@ -88,8 +88,9 @@ pub struct FactorInfo<T> {
     pub max_penalty: T,
     /// Whether the eigen-decomposition fallback ran.
     pub eigen: bool,
-    /// Whether a Cholesky certificate was tried ([`Factor::compute_apply`] skips it for a
-    /// matrix its caller remembers on the spectral path).
+    /// Whether a Cholesky certificate that no eigenvalue is in the bell was tried (not for a
+    /// zero or 1×1 matrix; [`Factor::compute_apply`] skips it for a matrix its caller
+    /// remembers on the spectral path).
     pub certificate: bool,
 }
 
@@ -199,7 +200,6 @@ impl<T: Real, const K: usize> Factor<T, K> {
             self.mode = Mode::Deferred;
         } else {
             self.factorize(m, k, f, floor, true)?;
-            self.info.certificate = true;
             if self.mode != Mode::Deferred {
                 return Ok(self.apply(v));
             }
@@ -288,6 +288,7 @@ impl<T: Real, const K: usize> Factor<T, K> {
         // non-zero eigenvalues of LLᵀ are those of LᵀL ⪰ L₁₁ᵀL₁₁); failing that, a Cholesky
         // of the shifted matrix decides exactly.
         let t = f.fast_threshold();
+        self.info.certificate = true;
         let fro = cholesky::invert_lower(&self.l, r, &mut self.g);
         let certified = t * fro < T::one() || {
             let mut shifted = *m;
