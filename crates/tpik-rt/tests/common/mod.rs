@@ -49,13 +49,24 @@ pub struct Harness {
 
 impl Harness {
     /// Binds the client, starts the loop with it as the peer.
-    pub fn start(mut config: Config) -> Self {
+    pub fn start(config: Config) -> Self {
+        Self::start_routed(config, None, |_, server| server)
+    }
+
+    /// Binds the client, starts the loop with `peer` as its peer (the client's address when
+    /// `None`), and points the client at `route(client, loop)`: for a link between the two
+    /// that is each end's peer.
+    pub fn start_routed(
+        mut config: Config,
+        peer: Option<SocketAddr>,
+        route: impl FnOnce(SocketAddr, SocketAddr) -> SocketAddr,
+    ) -> Self {
         let mut client = Client::bind(
             "127.0.0.1:0".parse().unwrap(),
             "127.0.0.1:9".parse().unwrap(),
         )
         .unwrap();
-        config.peer = client.local_addr().unwrap();
+        config.peer = peer.unwrap_or(client.local_addr().unwrap());
         let stop = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel();
         let flag = stop.clone();
@@ -79,6 +90,7 @@ impl Harness {
             }
         });
         let (server, coop) = rx.recv_timeout(Duration::from_secs(30)).unwrap();
+        let server = route(client.local_addr().unwrap(), server);
         client.set_server(server);
         Self {
             client,
@@ -91,8 +103,13 @@ impl Harness {
 
     /// Stops the loop and gives its summary.
     pub fn finish(mut self) -> Finished {
+        self.stop_loop()
+    }
+
+    /// Stops the loop and gives its summary, the client kept (to read what is left).
+    pub fn stop_loop(&mut self) -> Finished {
         self.stop.store(true, Ordering::SeqCst);
-        self.thread.take().unwrap().join().unwrap()
+        self.thread.take().expect("the loop runs").join().unwrap()
     }
 
     /// Waits (at most `timeout`) for a command satisfying `f`.
