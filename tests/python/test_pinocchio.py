@@ -241,3 +241,112 @@ def test_added_mass_accelerates_every_body_per_axis(tmp_path, name):
         worst = max(worst, error)
         assert error < ADDED_TOLERANCE, f"{name} state {k}: {error:.2e}\n{got}\n{expected}"
     print(f"{name}: added mass, {STATES} states at rest, largest relative error {worst:.2e}")
+
+
+# --- the step's first-order term: rapier's integration matrix against Pinocchio's ---------
+#
+# rapier's step solves (M + dt K̃) Δu = dt (f − b(q, u)) in its own coordinates u (the root's
+# world velocity at its centre of mass and world angular velocity, then the joints' rates),
+# K̃ its linearization of the bias forces b (Coriolis, centrifugal, gyroscopic) from the
+# Jacobians' time derivatives and every link's gyroscopic derivative: the matrix the patch's
+# `add_link_mass` assembles (`acc_augmented_mass`). The step's deviation from the continuous
+# dynamics is first order in dt and is K̃'s: Δu/dt − M⁻¹(f − b) ≈ −dt M⁻¹ K̃ M⁻¹(f − b). Its
+# reference is the same deviation with the exact linearization K = ∂b/∂u, built from
+# Pinocchio's RNEA (b is quadratic in u, so central differences give K to rounding).
+#
+# rapier's K̃ is its own approximation of K (the J̇ terms of rapier's recursion), so the two
+# deviations are not equal; measured on 40 states per model at dt = 1e-3: the least-squares
+# factor between them 1.04 (trident), 0.96 (g500), 1.06 (trident_dual), the median relative
+# difference 0.10, 0.18 and 0.10, the difference in the arm's rows (the vehicle's within
+# 1.3 % of the term on the trident). The export's states are the seed's (rapier is
+# deterministic), so the bounds below are the measured medians with about 40 % of room. The
+# patch's Coriolis term removed from the integration matrix, the factor falls to 0.00-0.04;
+# its gyroscopic term removed, the medians rise to 0.23, 0.37 and 0.17 (each red).
+FIRST_ORDER_DT = 1e-3
+FIRST_ORDER_FACTOR = (0.9, 1.1)
+FIRST_ORDER_MEDIAN = {"trident.urdf": 0.14, "g500_eca4.urdf": 0.25, "trident_dual.urdf": 0.14}
+
+
+def skew(c):
+    return np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+
+
+def rapier_coordinates(model, data, s, q):
+    """S with Pinocchio's v = S u, and Ṡ u (the rate of S along u), at one exported state."""
+    n = model.nv
+    rotation = pin.Quaternion(np.array(s["quaternion_xyzw"])).toRotationMatrix()
+    c = rotation @ np.array(data["root_offset"])
+    joints = [model.joints[model.getJointId(name)].idx_v for name in data["joints"]]
+    s_matrix = np.zeros((n, n))
+    # linear: Rᵀ (v_c − ω × c); angular: Rᵀ ω; joints: their rates
+    s_matrix[0:3, 0:3] = rotation.T
+    s_matrix[0:3, 3:6] = rotation.T @ skew(c)
+    s_matrix[3:6, 3:6] = rotation.T
+    for i, dof in zip(joints, data["dofs"]):
+        s_matrix[i, dof] = 1.0
+
+    def rate(u):
+        # d/dt of Rᵀ(v_c − ω × c) at fixed u: Ṙᵀ = −Rᵀ[ω]×, ċ = ω × c
+        v_c, w = u[0:3], u[3:6]
+        out = np.zeros(n)
+        out[0:3] = -rotation.T @ np.cross(w, v_c - np.cross(w, c)) - rotation.T @ np.cross(
+            w, np.cross(w, c)
+        )
+        return out
+
+    return s_matrix, rate
+
+
+def bias_forces(model, pdata, q, mass, s_matrix, rate, u0):
+    """b(q, u₀) in rapier's coordinates, Sᵀ(M Ṡu + RNEA(q, Su, 0)) (gravity included), and
+    ∂b/∂u there (b is quadratic in u: central differences are exact to rounding)."""
+    zero = np.zeros(model.nv)
+
+    def bias(u):
+        return s_matrix.T @ (mass @ rate(u) + pin.rnea(model, pdata, q, s_matrix @ u, zero))
+
+    h = 1e-3
+    k = np.column_stack([(bias(u0 + h * e) - bias(u0 - h * e)) / (2 * h) for e in np.eye(model.nv)])
+    return bias(u0), k
+
+
+def first_order_terms(urdf, data):
+    """Per state: the step's deviation from the continuous dynamics (rapier's) and the exact
+    linearization's, both in rapier's coordinates."""
+    model = model_of(urdf, data["gravity"])
+    pdata = model.createData()
+    dt = data["dt"]
+    out = []
+    for s in data["states"]:
+        q, v, tau = pin_state(model, data["joints"], s)
+        s_matrix, rate = rapier_coordinates(model, data, s, q)
+        u0 = np.array(s["generalized_velocity_before"])
+        u1 = np.array(s["generalized_velocity_after"])
+        assert np.allclose(s_matrix @ u0, v, atol=1e-9), "the coordinates do not match"
+        mass = pin.crba(model, pdata, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        b, k = bias_forces(model, pdata, q, mass, s_matrix, rate, u0)
+        pin.computeJointJacobians(model, pdata, q)
+        jacobian = pin.getJointJacobian(model, pdata, 1, pin.LOCAL)
+        rhs = s_matrix.T @ (tau + jacobian.T @ np.array(s["wrench"])) - b
+        m_r = s_matrix.T @ mass @ s_matrix
+        continuous = np.linalg.solve(m_r, rhs)
+        exact = np.linalg.solve(m_r + dt * k, rhs) - continuous
+        out.append(((u1 - u0) / dt - continuous, exact))
+    return out
+
+
+@pytest.mark.parametrize("name", list(FIRST_ORDER_MEDIAN))
+def test_the_steps_first_order_term_is_the_linearized_bias_forces(tmp_path, name):
+    urdf = ROOT / "urdf" / name
+    data = export(urdf, "rigid", 3, tmp_path / "first_order.json", FIRST_ORDER_DT)
+    terms = [(got, exact) for got, exact in first_order_terms(urdf, data) if exact.any()]
+    assert len(terms) >= 25, "states with velocities"
+    got = np.concatenate([g for g, _ in terms])
+    exact = np.concatenate([e for _, e in terms])
+    factor = got @ exact / (exact @ exact)
+    differences = [np.linalg.norm(g - e) / np.linalg.norm(e) for g, e in terms]
+    median = float(np.median(differences))
+    print(f"{name}: factor {factor:.3f}, median relative difference {median:.3f}")
+    assert FIRST_ORDER_FACTOR[0] < factor < FIRST_ORDER_FACTOR[1], factor
+    assert median < FIRST_ORDER_MEDIAN[name], median

@@ -19,7 +19,10 @@
 //!   of the rigid bodies with their added mass.
 //!
 //! The file also lists every body's centre of buoyancy and added mass, for the reference to
-//! build its own added-mass matrix.
+//! build its own added-mass matrix, and rapier's layout of the generalized velocity (the
+//! `generalized_velocity_*` fields): the root's linear velocity at its centre of mass
+//! (`root_offset` from the vehicle's origin, in its frame) and angular velocity, both in
+//! the world, then each joint's rate at its index in `dofs`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -219,6 +222,8 @@ fn run(urdf: &Path, mode: &str, states: usize, seed: u64, dt: f64) -> Result<Val
         "dt": dt,
         "gravity": water.gravity,
         "joints": plant.robot.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>(),
+        "dofs": plant.robot.joints.iter().map(|j| j.dof).collect::<Vec<_>>(),
+        "root_offset": plant.robot.bodies[0].moved_com.as_slice(),
         "bodies": bodies,
         "states": out,
     }))
