@@ -9,23 +9,13 @@ mod common;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
-use common::{Harness, config, state, workspace};
+use common::{Harness, at, config, workspace};
 use nalgebra::{Matrix6, Vector6};
 use tpik_core::coop::Message;
 use tpik_rt::CoopConfig;
-use tpik_rt::protocol::{Coordination, Reason, State};
+use tpik_rt::protocol::{Coordination, Reason};
 
 const WAIT: Duration = Duration::from_secs(5);
-
-/// A state at `t` (s) with the object seen at `t`.
-fn at(seq: u64, t: f64) -> State {
-    let mut s = state(seq);
-    s.timestamp = t;
-    if let Some(o) = s.object.as_mut() {
-        o.timestamp = t;
-    }
-    s
-}
 
 fn peer_message(agent: u8, seq: u32, time: f64) -> Vec<u8> {
     Coordination(Message {

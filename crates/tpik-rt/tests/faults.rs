@@ -20,12 +20,12 @@ mod impairment;
 use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use common::{Harness, config, state, workspace};
+use common::{Harness, at, config, workspace};
 use impairment::{Delivered, Faults, Link};
 use tpik_core::dynamic;
 use tpik_rt::CoopConfig;
 use tpik_rt::plant::Kinematic;
-use tpik_rt::protocol::{Coordination, Reason, State};
+use tpik_rt::protocol::{Coordination, Reason};
 use tpik_rt::timing::Ticker;
 
 const WAIT: Duration = Duration::from_secs(10);
@@ -240,16 +240,6 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
     let p = robot.pose(ee, k.q(), &k.vehicle).unwrap();
     let err = (p.translation.vector - k.grasp().translation.vector).norm();
     assert!(err < 0.05, "end-effector {err} m from the grasp");
-}
-
-/// A state at `t` (s) with the object seen at `t`.
-fn at(seq: u64, t: f64) -> State {
-    let mut s = state(seq);
-    s.timestamp = t;
-    if let Some(o) = s.object.as_mut() {
-        o.timestamp = t;
-    }
-    s
 }
 
 /// Agent `agent` of `config/trident_coop.toml`, its peer `peer` (the link's side facing it).

@@ -174,3 +174,13 @@ pub fn state(sequence: u64) -> State {
     s.session = 1;
     s
 }
+
+/// A state at `t` (s) with the object seen at `t`.
+pub fn at(seq: u64, t: f64) -> State {
+    let mut s = state(seq);
+    s.timestamp = t;
+    if let Some(o) = s.object.as_mut() {
+        o.timestamp = t;
+    }
+    s
+}
