@@ -190,6 +190,10 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
     let e = expected(&link.settle_ab(seq as usize, WAIT).delivered, |i| {
         i as u64 + 1
     });
+    println!(
+        "robot to loop: {} sent, {} lost, {} duplicated, {} corrupted, {} reordered; {e:?}",
+        up.received, up.lost, up.duplicated, up.corrupted, up.reordered
+    );
     assert_exercised(&e, "robot to loop", true);
     assert!(
         up.lost > 50 && up.reordered > 0 && up.duplicated > 0,
@@ -219,6 +223,10 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
         .iter()
         .filter(|d| d.flipped.is_some())
         .count() as u64;
+    println!(
+        "loop to robot: {} sent, {} lost, {} duplicated, {} corrupted, {} reordered",
+        down.received, down.lost, down.duplicated, down.corrupted, down.reordered
+    );
     assert!(corrupted_down > 0 && down.lost > 0, "{down:?}");
     assert_eq!(
         commands + h.client.invalid + h.client.other_session,
@@ -239,6 +247,7 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
     assert_eq!(f.thread_allocations, 0, "the loop's thread allocated");
     let p = robot.pose(ee, k.q(), &k.vehicle).unwrap();
     let err = (p.translation.vector - k.grasp().translation.vector).norm();
+    println!("end-effector {err:.4} m from the grasp; {} stale", c.stale);
     assert!(err < 0.05, "end-effector {err} m from the grasp");
 }
 
@@ -308,6 +317,10 @@ fn two_agents_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_hold_re
     // sent is the i-th the link received, and carries the peer's i-th time)
     for (what, c, record) in [("b to a", &ca, &ba), ("a to b", &cb, &ab)] {
         let e = expected(&record.delivered, |i| i as u64);
+        println!(
+            "{what}: {} sent, {} lost, {} duplicated, {} corrupted, {} reordered; {e:?}",
+            record.received, record.lost, record.duplicated, record.corrupted, record.reordered
+        );
         assert_exercised(&e, what, false);
         assert_eq!(c.coop_received, e.taken, "{what}: {c:?} {e:?}");
         assert_eq!(c.coop_late, e.replayed + e.older, "{what}: {c:?} {e:?}");
