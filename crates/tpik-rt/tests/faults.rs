@@ -132,7 +132,8 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
     let mut commands = 0u64;
     let mut stale_seen = false;
     let mut moved_while_stale = false;
-    // clean, faulty, the robot's states cut (0.5 s, five times the state timeout), clean
+    // clean, faulty, the robot's states cut (0.5 s at least, five times the state timeout),
+    // clean
     let phases = [
         (100, Faults::NONE, Faults::NONE),
         (600, faulty(), faulty()),
@@ -142,8 +143,16 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
     for (n, up, down) in phases {
         link.set_ab(up);
         link.set_ba(down);
+        // the cut lasts its states and until the robot has seen the loop go stale
         let cut = up == Faults::CUT;
-        for _ in 0..n {
+        let bound = Instant::now() + WAIT;
+        let mut sent = 0;
+        while sent < n || (cut && !stale_seen) {
+            assert!(
+                Instant::now() < bound,
+                "the loop did not go stale while cut"
+            );
+            sent += 1;
             ticker.wait();
             let mut newest: Option<tpik_rt::Command> = None;
             while let Some(c) = h.client.try_recv().unwrap() {
