@@ -2,13 +2,22 @@
 //! references computed here with nalgebra's SVD (no code shared with the core, which uses its
 //! own Jacobi and QL eigensolvers); the numpy reference is tests/python/test_coop.py.
 
+use std::path::PathBuf;
+
 use nalgebra::{DMatrix, Isometry3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector6};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tpik::core::controller::{Controller, Input};
-use tpik::core::coop::{self, Cooperation, Local, Message, Policy};
-use tpik::core::model::urdf;
-use tpik::core::{Error, Regularization, config};
+use tpik_core::controller::{Controller, Input};
+use tpik_core::coop::{self, Cooperation, Local, Message, Policy};
+use tpik_core::model::urdf;
+use tpik_core::{Error, Regularization, config};
+
+/// A file of the repository (the tests run in this crate's directory).
+fn workspace(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path)
+}
 
 const N: usize = 13;
 const F: usize = 32;
@@ -358,8 +367,8 @@ fn bad_messages_are_refused_with_the_field_named() {
 }
 
 fn controller() -> (Controller<f64, N, F, 12, 16>, usize) {
-    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
-    let stack = config::load("config/trident_coop.toml").unwrap();
+    let (model, names) = urdf::load::<f64, N, F>(workspace("urdf/trident.urdf")).unwrap();
+    let stack = config::load(workspace("config/trident_coop.toml")).unwrap();
     let object = stack
         .levels
         .iter()
@@ -463,7 +472,7 @@ fn object_twist(
     vehicle: &Isometry3<f64>,
     y: &nalgebra::SVector<f64, N>,
 ) -> Vector6<f64> {
-    let (model, names) = urdf::load::<f64, N, F>("urdf/trident.urdf").unwrap();
+    let (model, names) = urdf::load::<f64, N, F>(workspace("urdf/trident.urdf")).unwrap();
     let ee = names.frame("end_effector").unwrap();
     let grasp = Isometry3::translation(0.0, 0.0, 0.1);
     let pose = |h: f64| {
@@ -476,7 +485,7 @@ fn object_twist(
         let w = nalgebra::Vector3::new(y[10], y[11], y[12]) * h;
         let vh = vehicle
             * Isometry3::from_parts(Translation3::from(v), UnitQuaternion::from_scaled_axis(w));
-        let mut k = tpik::core::model::Kinematics::<f64, N, F>::new();
+        let mut k = tpik_core::model::Kinematics::<f64, N, F>::new();
         k.update(&model, &qh, &vh).unwrap();
         k.pose(ee) * grasp
     };
