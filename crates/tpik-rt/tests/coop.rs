@@ -158,9 +158,11 @@ fn a_restarted_robot_s_agent_forgets_its_peer_and_restarts_the_link_s_clock() {
     assert_eq!(sent.last().map(|m| (m.hold, m.hearing)), Some((1.0, true)));
 
     // the robot restarts: a new session on another clock (its times off the old clock's
-    // 0.1 s grid), taken once the old one is stale; the peer silent
+    // 0.1 s grid, and off it by more than half a state's spacing: a link clock counted from
+    // anything but the session's first state would send twice in its first period), taken
+    // once the old one is stale; the peer silent
     h.restart_client();
-    let t0 = 50.07;
+    let t0 = 50.03;
     let mut k = 0;
     let mut seq = 0;
     let first = loop {
@@ -199,4 +201,25 @@ fn a_restarted_robot_s_agent_forgets_its_peer_and_restarts_the_link_s_clock() {
     let f = h.finish();
     assert_eq!(f.summary.counters.controller_errors, 0);
     assert_eq!(f.thread_allocations, 0);
+}
+
+#[test]
+fn a_message_that_cannot_be_sent_is_counted_and_the_states_still_answered() {
+    // a broadcast address without SO_BROADCAST: every send fails
+    let mut c = config(200.0);
+    c.stack = workspace().join("config/trident_coop.toml");
+    let peer = "255.255.255.255:9".parse().unwrap();
+    c.cooperation = Some(CoopConfig::new(0, "127.0.0.1:0".parse().unwrap(), peer).unwrap());
+    let mut h = Harness::start(c);
+    for seq in 1..=20 {
+        let c = h
+            .client
+            .exchange(&at(seq, 0.05 * (seq - 1) as f64), WAIT)
+            .unwrap();
+        assert_eq!(c.reason, Reason::Ok, "{c:?}");
+    }
+    let f = h.finish();
+    let c = &f.summary.counters;
+    assert_eq!((c.coop_sent, c.send_errors), (0, 10), "{c:?}");
+    assert_eq!(c.controller_errors, 0);
 }
