@@ -340,4 +340,24 @@ mod tests {
         assert_eq!(feed.dropped.load(Ordering::Relaxed), 6);
         assert!(consumer.pop().is_ok());
     }
+
+    #[test]
+    fn the_server_reports_its_feed_s_drops_and_an_address_in_use_is_named() {
+        let names = |n: &[&str]| n.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let (tasks, joints) = (names(&["ee"]), names(&["q1", "q2"]));
+        let (server, feed) =
+            Server::start("127.0.0.1:0".parse().unwrap(), &tasks, &joints).expect("a free port");
+        feed.dropped.fetch_add(3, Ordering::Relaxed);
+        assert_eq!(server.dropped(), 3);
+        let taken = Server::start(server.address(), &tasks, &joints)
+            .err()
+            .expect("the port is taken");
+        let message = taken.to_string();
+        assert!(
+            message.starts_with(&format!("--live {}: ", server.address()))
+                && !taken.reason.is_empty(),
+            "{message}"
+        );
+        server.stop();
+    }
 }

@@ -140,6 +140,8 @@ fn an_agent_holds_until_its_peer_speaks_and_counts_what_it_cannot_use() {
     assert_eq!(c.steps, 80);
     assert_eq!((c.coop_sent, c.coop_foreign, c.coop_rejected), (40, 1, 2));
     assert_eq!((c.coop_received, c.coop_late), (31, 1));
+    // an empty socket is the end of the pending messages, not an error
+    assert_eq!(c.recv_errors, 0);
     // below full speed: the first second deaf, then the ramp's 2 s (40 steps)
     assert!((59..=61).contains(&c.coop_holding), "{}", c.coop_holding);
     // every state answered with y (the waits above let the loop go stale in between)

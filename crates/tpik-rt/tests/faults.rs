@@ -338,7 +338,11 @@ fn two_agents_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_hold_re
             e.not_a_message + e.wrong_version,
             "{what}: {c:?} {e:?}"
         );
-        assert_eq!(c.coop_foreign, 0, "{what}");
+        assert_eq!(
+            (c.coop_foreign, c.recv_errors, c.send_errors),
+            (0, 0, 0),
+            "{what}"
+        );
         assert_eq!((c.controller_errors, c.accepted), (0, seq), "{what}: {c:?}");
     }
     assert_eq!(fa.thread_allocations, 0, "agent a's loop allocated");
