@@ -358,6 +358,22 @@ mod tests {
                 && !taken.reason.is_empty(),
             "{message}"
         );
+        // stopped, or dropped, it lets its port go (the SDK closes it on its own runtime:
+        // waited for, a bound that only catches a port kept)
+        let free = |address| {
+            let until = std::time::Instant::now() + Duration::from_secs(10);
+            loop {
+                match Server::start(address, &tasks, &joints) {
+                    Ok(s) => return s,
+                    Err(e) => assert!(std::time::Instant::now() < until, "{e}"),
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        };
+        let address = server.address();
         server.stop();
+        let (again, _feed) = free(address);
+        drop(again);
+        let _ = free(address);
     }
 }
