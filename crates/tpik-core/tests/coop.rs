@@ -348,6 +348,48 @@ fn bad_messages_are_refused_with_the_field_named() {
         a.receive(&hold),
         Err(Error::InvalidParameter { name: "hold", .. })
     ));
+    // a kept message's time again is late too; the kept one is the peer's newest
+    assert!(!a.receive(&Message { seq: 1, ..good }).unwrap());
+    assert_eq!(a.peer(), Some(&good));
+    // weights: finite and non-negative; the projector's diagonal within [0, 1] (a zero
+    // projector is one: an agent that can move the object in no direction)
+    for weight in [-0.1, f64::INFINITY] {
+        let w = Message {
+            weight,
+            time: 2.0,
+            ..good
+        };
+        assert!(
+            matches!(
+                a.receive(&w),
+                Err(Error::InvalidParameter { name: "weight", .. })
+            ),
+            "weight {weight}"
+        );
+    }
+    let zero = Message {
+        feasible: Matrix6::zeros(),
+        time: 2.0,
+        ..good
+    };
+    assert!(a.receive(&zero).unwrap());
+    for d in [1.5, -0.5] {
+        let m = Message {
+            feasible: Matrix6::identity() * d,
+            time: 3.0,
+            ..good
+        };
+        assert!(
+            matches!(
+                a.receive(&m),
+                Err(Error::InvalidParameter {
+                    name: "feasible",
+                    ..
+                })
+            ),
+            "diagonal {d}"
+        );
+    }
     assert!(Cooperation::new(policy(), 2).is_err());
     assert!(Policy::new(0.0, exact(), 1.0, 1.0, 0.0).is_err());
     assert!(Policy::new(0.1, exact(), f64::NAN, 1.0, 0.0).is_err());
@@ -410,6 +452,24 @@ fn the_cooperative_solve_holds_the_velocity_as_its_first_constraint() {
     let (mut c, object) = controller();
     let mut r = rng(4);
     let mut worst: f64 = 0.0;
+    // the stack's levels' rows, the object's left out, from a plain step
+    let others: Vec<usize> = {
+        let (q, vehicle, goal) = state(&mut rng(5));
+        let input = Input {
+            q: &q,
+            vehicle,
+            object: goal,
+            vehicle_velocity: None,
+            time: 0.0,
+        };
+        c.step(&input).unwrap();
+        let reports = c.reports();
+        assert!(reports.len() > 2, "a stack of several levels");
+        (0..reports.len())
+            .filter(|l| *l != object)
+            .map(|l| reports[l].rows)
+            .collect()
+    };
     for _ in 0..100 {
         let (q, vehicle, goal) = state(&mut r);
         let input = Input {
@@ -420,10 +480,24 @@ fn the_cooperative_solve_holds_the_velocity_as_its_first_constraint() {
             time: 0.0,
         };
         let local = c.local(&input, object).unwrap();
+        // the local solve's output: its y, the vehicle's part of it to track
+        let out = c.output();
+        assert_eq!(out.vehicle_reference.as_slice(), &out.y.as_slice()[N - 6..]);
+        // ẋ̄ is the object level's reference, rotated into the object's frame (its norm kept)
+        let requested = c.reports()[object].requested;
+        assert!(
+            (local.desired.norm() - requested).abs() < 1e-12 * (1.0 + requested),
+            "‖ẋ̄‖ {} against the level's requested {requested}",
+            local.desired.norm()
+        );
         // a cooperative velocity the agent can produce: H x for some x
         let x = local.feasible * Vector6::from_fn(|_, _| r.random_range(-0.05..0.05));
         let measured = Vector6::from_fn(|_, _| r.random_range(-0.05..0.05));
         let y = c.constrained(&x, None).unwrap().y;
+        // the constraint first, then every other level of the stack in its order
+        let rows: Vec<usize> = c.reports().iter().map(|r| r.rows).collect();
+        assert_eq!(rows[0], 6);
+        assert_eq!(rows[1..], others[..], "the levels after the constraint");
         // the object's twist y makes, by finite differences
         let achieved = object_twist(&q, &vehicle, &y);
         worst = worst.max((achieved - x).norm());
@@ -497,4 +571,99 @@ fn object_twist(
     let r = pose(0.0).rotation.inverse();
     let (v, w) = (r * v, r * w);
     Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+}
+
+/// Full strength after the first step with a `dt`, and the smoothing `smoothing`.
+fn at_once(smoothing: f64) -> Policy<f64> {
+    Policy::new(0.01, exact(), 10.0, 1e-6, smoothing).unwrap()
+}
+
+#[test]
+fn the_decision_pairs_the_peer_s_message_with_its_own_of_that_time_in_agent_order() {
+    let mut r = rng(11);
+    for agent in [0u8, 1] {
+        let mut me = Cooperation::new(at_once(0.0), agent).unwrap();
+        let (h_me, h_peer) = (projector(&mut r, 4), projector(&mut r, 5));
+        // 40 messages of its own (more than it keeps), each of another velocity
+        let locals: Vec<Local<f64>> = (0..40)
+            .map(|_| Local {
+                desired: random6(&mut r),
+                velocity: random6(&mut r),
+                feasible: h_me,
+            })
+            .collect();
+        let sent: Vec<Message<f64>> = (0..40)
+            .map(|k| me.message(&locals[k], 0.1 * k as f64))
+            .collect();
+        // the peer's, of the time of its 38th
+        let peer = Message {
+            agent: 1 - agent,
+            seq: 7,
+            time: sent[37].time,
+            velocity: random6(&mut r),
+            feasible: h_peer,
+            weight: 0.3,
+            hold: 1.0,
+            hearing: true,
+        };
+        assert!(me.receive(&peer).unwrap());
+        me.velocity(&locals[39], 4.0).unwrap();
+        let d = me.velocity(&locals[39], 4.5).unwrap();
+        assert!(d.paired && d.hold == 1.0, "{d:?}");
+        // agent 0's message first, whichever agent decides
+        let mine = sent[37];
+        let (a, b) = if agent == 0 {
+            (&mine, &peer)
+        } else {
+            (&peer, &mine)
+        };
+        let x_hat = (a.velocity * a.weight + b.velocity * b.weight) / (a.weight + b.weight);
+        let (ea, eb, clear) = reference(&a.feasible, &b.feasible, &x_hat);
+        assert!(clear);
+        let expected = if agent == 0 { ea } else { eb };
+        assert!(
+            (d.velocity - expected).norm() < 1e-9,
+            "agent {agent}: {} vs {expected}",
+            d.velocity
+        );
+        // and to the bit the agent's own part of the pair (the public functions: a
+        // comparison of the policy with its parts, for the order of the arithmetic)
+        let blended = coop::blend(&a.velocity, a.weight, &b.velocity, b.weight).unwrap();
+        let (xa, xb) = coop::project(&a.feasible, &b.feasible, &blended, &exact()).unwrap();
+        assert_eq!(
+            d.velocity,
+            if agent == 0 { xa } else { xb },
+            "agent {agent}"
+        );
+    }
+}
+
+#[test]
+fn the_decision_is_smoothed_at_the_policy_s_time_constant_and_time_only_goes_forward() {
+    let s = 0.5;
+    let mut me = Cooperation::new(at_once(s), 0).unwrap();
+    let l = local(0.1);
+    let mine = me.message(&l, 0.0);
+    let peer = Message {
+        agent: 1,
+        seq: 0,
+        hearing: true,
+        ..mine
+    };
+    assert!(me.receive(&peer).unwrap());
+    // the target: both agents alike, 0.1 along x
+    for k in 0..=20 {
+        let t = 0.1 * f64::from(k);
+        let d = me.velocity(&l, t).unwrap();
+        let expected = 0.1 * (1.0 - (-t / s).exp());
+        assert!(
+            (d.velocity[0] - expected).abs() < 1e-12,
+            "at {t}: {} vs {expected}",
+            d.velocity[0]
+        );
+    }
+    assert!(matches!(
+        me.velocity(&l, 1.0),
+        Err(Error::InvalidParameter { name: "now", .. })
+    ));
 }
