@@ -279,12 +279,17 @@ fn channel(
         .build_raw()
 }
 
+/// The loop's time (s) as the messages' log time and stamp (ns; before the start, 0).
+fn nanos(time: f64) -> u64 {
+    (time.max(0.0) * 1e9) as u64
+}
+
 /// Publishes one cycle's values on the channels a viewer subscribes to.
 fn publish(channels: &[(Arc<RawChannel>, Vec<String>)], t: &Telemetry, dropped: u64) {
     if !channels.iter().any(|(raw, _)| raw.has_sinks()) {
         return; // no viewer subscribed: nothing to build
     }
-    let nanos = (t.time.max(0.0) * 1e9) as u64;
+    let nanos = nanos(t.time);
     let mut counters: Vec<f64> = t.counters.fields().iter().map(|(_, v)| *v as f64).collect();
     counters.push(dropped as f64);
     let timing = [
@@ -339,6 +344,13 @@ mod tests {
         feed.offer(&Telemetry::default());
         assert_eq!(feed.dropped.load(Ordering::Relaxed), 6);
         assert!(consumer.pop().is_ok());
+    }
+
+    #[test]
+    fn the_stamps_are_the_loop_s_time_in_nanoseconds() {
+        assert_eq!(nanos(1.5), 1_500_000_000);
+        assert_eq!(nanos(2e-9), 2);
+        assert_eq!(nanos(-1.0), 0);
     }
 
     #[test]

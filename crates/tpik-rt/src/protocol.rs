@@ -1128,6 +1128,15 @@ mod tests {
     }
 
     #[test]
+    fn sizes_are_the_documented_ones() {
+        // PROTOCOL.md: a state 200 + 8·n bytes, n ≤ 14 (at most 312); a command 112 + 8·m,
+        // m ≤ 20 (at most 272); a coordination message 256
+        assert_eq!((STATE_HEADER, STATE_MAX), (200, 312));
+        assert_eq!((COMMAND_HEADER, COMMAND_MAX), (112, 272));
+        assert_eq!((MAX_JOINTS, MAX_DOF, COORDINATION_LEN), (14, 20, 256));
+    }
+
+    #[test]
     fn offsets_are_the_documented_ones() {
         let s = sample_state();
         let b = s.to_bytes();
