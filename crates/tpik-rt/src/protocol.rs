@@ -1137,6 +1137,29 @@ mod tests {
     }
 
     #[test]
+    fn reasons_are_named_and_numbered_as_documented() {
+        // PROTOCOL.md's table of reasons, in code order
+        let names = [
+            "ok",
+            "no_state",
+            "stale",
+            "object_stale",
+            "malformed",
+            "truncated",
+            "wrong_version",
+            "non_finite",
+            "sequence",
+            "controller_error",
+            "no_object",
+            "session",
+        ];
+        for (code, (reason, name)) in Reason::ALL.iter().zip(names).enumerate() {
+            assert_eq!((usize::from(reason.code()), reason.name()), (code, name));
+            assert_eq!(reason.to_string(), name);
+        }
+    }
+
+    #[test]
     fn offsets_are_the_documented_ones() {
         let s = sample_state();
         let b = s.to_bytes();
