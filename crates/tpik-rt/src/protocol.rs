@@ -1137,6 +1137,20 @@ mod tests {
     }
 
     #[test]
+    fn encoding_errors_say_what_does_not_fit_and_a_message_shows_its_bytes() {
+        let too_many = State::new(1, 0.0, &[0.0; MAX_JOINTS + 1], Pose::IDENTITY).unwrap_err();
+        assert_eq!(
+            too_many.to_string(),
+            "15 entries, the protocol carries at most 14"
+        );
+        let mut small = [0u8; 10];
+        let buffer = sample_state().encode(&mut small).unwrap_err();
+        assert_eq!(buffer.to_string(), "buffer of 10 bytes, 256 needed");
+        let shown = format!("{:?}", sample_state().to_bytes());
+        assert!(shown.starts_with("[84, 80, 75, 83, 2, 0, "), "{shown}");
+    }
+
+    #[test]
     fn reasons_are_named_and_numbered_as_documented() {
         // PROTOCOL.md's table of reasons, in code order
         let names = [
