@@ -1385,6 +1385,23 @@ mod tests {
         );
         assert!(Command::zero(21, Reason::Ok).is_err());
         assert!(State::new(0, 0.0, &[0.0; 15], Pose::IDENTITY).is_err());
+        // shorter than its entries say: truncated; longer: not a command of this length
+        assert_eq!(
+            Command::decode(&good[..n - 8]).unwrap_err().kind,
+            DecodeErrorKind::Truncated {
+                len: n - 8,
+                needed: n
+            }
+        );
+        let mut long = [0u8; COMMAND_MAX];
+        long[..n].copy_from_slice(&good);
+        assert_eq!(
+            Command::decode(&long[..n + 1]).unwrap_err().kind,
+            DecodeErrorKind::Length {
+                len: n + 1,
+                expected: n
+            }
+        );
     }
 
     #[test]
