@@ -9,10 +9,9 @@ mod common;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
-use common::{Harness, at, config, workspace};
+use common::{Harness, agent_config, at};
 use nalgebra::{Matrix6, Vector6};
 use tpik_core::coop::Message;
-use tpik_rt::CoopConfig;
 use tpik_rt::protocol::{Coordination, Reason};
 
 const WAIT: Duration = Duration::from_secs(5);
@@ -74,17 +73,7 @@ fn agent() -> (UdpSocket, Harness, SocketAddr) {
     let peer = UdpSocket::bind("127.0.0.1:0").unwrap();
     peer.set_read_timeout(Some(Duration::from_millis(200)))
         .unwrap();
-    let mut c = config(200.0);
-    c.stack = workspace().join("config/trident_coop.toml");
-    c.cooperation = Some(
-        CoopConfig::new(
-            0,
-            "127.0.0.1:0".parse().unwrap(),
-            peer.local_addr().unwrap(),
-        )
-        .unwrap(),
-    );
-    let h = Harness::start(c);
+    let h = Harness::start(agent_config(0, peer.local_addr().unwrap()));
     let coop = h.coop.expect("a coordination socket");
     (peer, h, coop)
 }
@@ -208,11 +197,7 @@ fn a_restarted_robot_s_agent_forgets_its_peer_and_restarts_the_link_s_clock() {
 #[test]
 fn a_message_that_cannot_be_sent_is_counted_and_the_states_still_answered() {
     // a broadcast address without SO_BROADCAST: every send fails
-    let mut c = config(200.0);
-    c.stack = workspace().join("config/trident_coop.toml");
-    let peer = "255.255.255.255:9".parse().unwrap();
-    c.cooperation = Some(CoopConfig::new(0, "127.0.0.1:0".parse().unwrap(), peer).unwrap());
-    let mut h = Harness::start(c);
+    let mut h = Harness::start(agent_config(0, "255.255.255.255:9".parse().unwrap()));
     for seq in 1..=20 {
         let c = h
             .client

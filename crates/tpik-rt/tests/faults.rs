@@ -17,13 +17,11 @@
 mod common;
 mod impairment;
 
-use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use common::{Harness, at, config, workspace};
+use common::{Harness, agent_config, at, config, workspace};
 use impairment::{Delivered, Faults, Link};
 use tpik_core::dynamic;
-use tpik_rt::CoopConfig;
 use tpik_rt::plant::Kinematic;
 use tpik_rt::protocol::{Coordination, Reason};
 use tpik_rt::timing::Ticker;
@@ -113,10 +111,8 @@ fn assert_exercised(e: &Expected, what: &str, apart: bool) {
 #[test]
 fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_completes() {
     let mut link = Link::bind();
-    let mut cfg = config(200.0);
-    cfg.report_every = None;
     let facing_loop = link.facing_b();
-    let mut h = Harness::start_routed(cfg, Some(facing_loop), |client, server| {
+    let mut h = Harness::start_routed(config(200.0), Some(facing_loop), |client, server| {
         link.start(client, server, 27);
         link.facing_a()
     });
@@ -260,20 +256,12 @@ fn the_robot_s_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_grasp_
     assert!(err < 0.05, "end-effector {err} m from the grasp");
 }
 
-/// Agent `agent` of `config/trident_coop.toml`, its peer `peer` (the link's side facing it).
-fn agent(agent: u8, peer: SocketAddr) -> Harness {
-    let mut c = config(200.0);
-    c.stack = workspace().join("config/trident_coop.toml");
-    c.report_every = None;
-    c.cooperation = Some(CoopConfig::new(agent, "127.0.0.1:0".parse().unwrap(), peer).unwrap());
-    Harness::start(c)
-}
-
 #[test]
 fn two_agents_link_faulty_then_cut_then_clean_is_counted_exactly_and_the_hold_recovers() {
     let mut link = Link::bind();
-    let mut a = agent(0, link.facing_a());
-    let mut b = agent(1, link.facing_b());
+    // each agent's peer the link's side facing it
+    let mut a = Harness::start(agent_config(0, link.facing_a()));
+    let mut b = Harness::start(agent_config(1, link.facing_b()));
     link.start(a.coop.unwrap(), b.coop.unwrap(), 28);
 
     // both robots at 20 states a second of a shared clock, paced at real time; the agents

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use tpik_rt::plant::Kinematic;
 use tpik_rt::protocol::{Command, Reason, State};
-use tpik_rt::{Client, Config, Report, Runtime, alloc};
+use tpik_rt::{Client, Config, CoopConfig, Report, Runtime, alloc};
 
 pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -28,6 +28,15 @@ pub fn config(rate: f64) -> Config {
         report_every: None,
         ..Config::default()
     }
+}
+
+/// The loop as agent `agent` of `config/trident_coop.toml` (200 Hz), its coordination
+/// messages to and from `peer`, its own socket on an ephemeral port.
+pub fn agent_config(agent: u8, peer: SocketAddr) -> Config {
+    let mut c = config(200.0);
+    c.stack = workspace().join("config/trident_coop.toml");
+    c.cooperation = Some(CoopConfig::new(agent, "127.0.0.1:0".parse().unwrap(), peer).unwrap());
+    c
 }
 
 /// What the loop thread gives back.
