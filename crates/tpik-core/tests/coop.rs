@@ -289,6 +289,14 @@ fn a_one_way_outage_stops_both() {
     assert_eq!(last_b, 0.0, "b follows a's hold");
 }
 
+/// The parameter a refused message is refused for (`None`: taken, or refused otherwise).
+fn refused(a: &mut Cooperation<f64>, m: &Message<f64>) -> Option<&'static str> {
+    match a.receive(m) {
+        Err(Error::InvalidParameter { name, .. }) => Some(name),
+        _ => None,
+    }
+}
+
 #[test]
 fn bad_messages_are_refused_with_the_field_named() {
     let mut a = Cooperation::new(policy(), 0).unwrap();
@@ -310,10 +318,7 @@ fn bad_messages_are_refused_with_the_field_named() {
         time: 2.0,
         ..good
     };
-    assert!(matches!(
-        a.receive(&own),
-        Err(Error::InvalidParameter { name: "agent", .. })
-    ));
+    assert_eq!(refused(&mut a, &own), Some("agent"));
     let mut h = Matrix6::identity();
     h[(0, 1)] = 0.3;
     let asym = Message {
@@ -321,13 +326,7 @@ fn bad_messages_are_refused_with_the_field_named() {
         time: 2.0,
         ..good
     };
-    assert!(matches!(
-        a.receive(&asym),
-        Err(Error::InvalidParameter {
-            name: "feasible",
-            ..
-        })
-    ));
+    assert_eq!(refused(&mut a, &asym), Some("feasible"));
     let mut v = Vector6::zeros();
     v[4] = f64::NAN;
     let nan = Message {
@@ -344,10 +343,7 @@ fn bad_messages_are_refused_with_the_field_named() {
         time: 2.0,
         ..good
     };
-    assert!(matches!(
-        a.receive(&hold),
-        Err(Error::InvalidParameter { name: "hold", .. })
-    ));
+    assert_eq!(refused(&mut a, &hold), Some("hold"));
     // a kept message's time again is late too; the kept one is the peer's newest
     assert!(!a.receive(&Message { seq: 1, ..good }).unwrap());
     assert_eq!(a.peer(), Some(&good));
@@ -359,13 +355,7 @@ fn bad_messages_are_refused_with_the_field_named() {
             time: 2.0,
             ..good
         };
-        assert!(
-            matches!(
-                a.receive(&w),
-                Err(Error::InvalidParameter { name: "weight", .. })
-            ),
-            "weight {weight}"
-        );
+        assert_eq!(refused(&mut a, &w), Some("weight"), "weight {weight}");
     }
     let zero = Message {
         feasible: Matrix6::zeros(),
@@ -379,16 +369,7 @@ fn bad_messages_are_refused_with_the_field_named() {
             time: 3.0,
             ..good
         };
-        assert!(
-            matches!(
-                a.receive(&m),
-                Err(Error::InvalidParameter {
-                    name: "feasible",
-                    ..
-                })
-            ),
-            "diagonal {d}"
-        );
+        assert_eq!(refused(&mut a, &m), Some("feasible"), "diagonal {d}");
     }
     assert!(Cooperation::new(policy(), 2).is_err());
     assert!(Policy::new(0.0, exact(), 1.0, 1.0, 0.0).is_err());
